@@ -1,0 +1,272 @@
+"""Coupled aeroelastic state space (Eqs. 30-36) and the aerodynamic loads.
+
+State y = [q (n aero states), h_bar, alpha, h_bar', alpha'] (' = d/dtau), n + 4 in all.
+The model is written as (Eq. 35)
+
+    A_bar(U) y' = B_bar(U) y - H(y) + [0; 0; F_ext]
+
+with the non-linear part H = [0; 0; 0; f(alpha)] the restoring pitch moment of
+Eq. (1) (H_b + H_c of Eq. 36 plus the linear part f_a alpha, which the paper
+keeps in K_bar), and F_ext = [force_ext, moment_ext] the external generalised
+forces in the form of the right-hand side of Eq. (6).
+
+Derivation (checked against Appendix A). With P = K_a^-1, the bound circulation
+is Gamma_a = P (W - K_w Gamma_w) (Eq. 13a), the downwash W = E1 u' + U E2 u
+(Eq. 33) and Gamma_w = Psi q + (dx/U) KsCc W' (Eqs. 25, 29). The structural
+equation (31) - with the time derivative on its second circulation term, lost
+in the printed form, and prefactor 1/(pi mu r_alpha^2) -
+
+    M u'' + K u + f = U Q1 Gamma_a + Q2 Gamma_a'
+
+then gives the rows below. As in Appendix A, the third derivative of u that
+the static correction brings into Gamma_a' is dropped (Gamma_w' ~= Psi q' +
+dx KsCc E2 u''), so the state stays of dimension n + 4.
+
+    aero:   q' - Bq E1 u''                               = (U/dx) Lam q + U Bq E2 u'
+    struct: Q2 P Kw Psi q' + A33 u''  = -U Q1 P Kw Psi q + (-K + U^2 Q1 P E2) u + B33 u' - f + F
+    A33 = M - Q2 P E1 + dx (Q1 P Kw KsCc E1 + Q2 P Kw KsCc E2)
+    B33 = U (Q1 P E1 + Q2 P E2 - dx Q1 P Kw KsCc E2)
+
+These are the blocks of Eq. (36) / Appendix A (A_c31 = Q2 P Kw, A_c33, B_c31 =
+-Q1 P Kw, B_c32 = Q1 P E2, B_c33, A_c12 = -C_c E2, A_c13 = -C_c E1), except
+that the U A_c32 u' term of the paper's A_bar is moved to the u' column of
+B_bar (the same equation, since the middle block of y' is u'); the
+first block of B_bar is (U/dx) Lam_R (the printed bar is OCR damage).
+
+Loads (Eq. 30): lift L = rho omega_a^2 b^3 l and moment about the elastic axis
+(nose up) M_ea = rho omega_a^2 b^4 m with l = U F1 Gamma_a + F2 Gamma_a',
+m = U G1 Gamma_a + G2 Gamma_a' (Eq. 32 without the prefactor), so
+c_l = L / (1/2 rho U_inf^2 c) = l / U^2 and c_m = M_ea / (1/2 rho U_inf^2 c^2) = m / (2 U^2).
+The generalised forces of Eq. (6) are [-L b/k_alpha, M_ea/k_alpha] = [-l, m] / (pi mu r_alpha^2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .parameters import LatticeParams, PitchStiffness, RomParams, SectionParams, check_range
+from .reduction import AeroModel, full_aero_model, reduced_aero_model
+from .structure import linear_stiffness_matrix, mass_matrix, pitch_moment
+from .vortex_lattice import lattice_geometry
+
+__all__ = ["AeroelasticSystem", "aeroelastic_system", "load_vectors", "downwash_matrices"]
+
+U_MAX = 1000.0
+
+
+def downwash_matrices(lat: LatticeParams, a: float) -> tuple[np.ndarray, np.ndarray]:
+    """E1, E2 of Eq. (34): W = E1 u' + U E2 u, W_i = h' + (x_i - a) alpha' + U alpha."""
+    _, xc = lattice_geometry(lat)
+    M = lat.n_chord
+    E1 = np.column_stack([np.ones(M), xc - a])
+    E2 = np.column_stack([np.zeros(M), np.ones(M)])
+    return E1, E2
+
+
+def load_vectors(lat: LatticeParams, a: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """F1, F2, G1, G2 of Eq. (32): l = U F1 Gamma_a + F2 Gamma_a', m = U G1 Gamma_a + G2 Gamma_a'."""
+    xi, _ = lattice_geometry(lat)
+    M, dx = lat.n_chord, lat.dx
+    xi = xi[:M]
+    F1 = np.ones(M)
+    F2 = dx * np.arange(M, 0, -1, dtype=float)
+    G1 = -(xi - a)
+    # h_k = sum_{j>=k} xi_j - (M - k + 1) a
+    hk = np.cumsum((xi - a)[::-1])[::-1]
+    G2 = -dx * hk
+    return F1, F2, G1, G2
+
+
+@dataclass(frozen=True, eq=False)
+class AeroelasticSystem:
+    """The coupled system at one speed U, split for the integrators as
+
+        y' = A0 y + e f(alpha) + B_in F_ext,   alpha = y[i_alpha],
+
+    where A0 = A_bar^-1 B_bar0 with no pitch spring and e = -A_bar^-1 (pitch row).
+    The linear system (alpha_s = eta_k = 0) is A_lin = A0 + e c_alpha^T.
+
+    Attributes
+    ----------
+    U : reduced velocity U_inf / (b omega_alpha).
+    section, stiffness, aero : the model parts.
+    A_bar, B_bar : Eq. (35) with the linear pitch spring in B_bar (f_a = 1).
+    A0, e, B_in : see above.
+    """
+
+    U: float
+    section: SectionParams
+    stiffness: PitchStiffness
+    aero: AeroModel
+    A_bar: np.ndarray
+    B_bar: np.ndarray
+    A0: np.ndarray
+    e: np.ndarray
+    B_in: np.ndarray
+    # loads: Gamma_a = Ga_y @ y + Ga_yd @ y',  Gamma_a' = Gd_y @ y + Gd_yd @ y'
+    Ga_y: np.ndarray
+    Ga_yd: np.ndarray
+    Gd_y: np.ndarray
+    Gd_yd: np.ndarray
+    F1: np.ndarray
+    F2: np.ndarray
+    G1: np.ndarray
+    G2: np.ndarray
+
+    @property
+    def n_aero(self) -> int:
+        return self.aero.n_states
+
+    @property
+    def n(self) -> int:
+        return self.aero.n_states + 4
+
+    @property
+    def i_h(self) -> int:
+        return self.n_aero
+
+    @property
+    def i_alpha(self) -> int:
+        return self.n_aero + 1
+
+    @property
+    def i_hdot(self) -> int:
+        return self.n_aero + 2
+
+    @property
+    def i_alphadot(self) -> int:
+        return self.n_aero + 3
+
+    @cached_property
+    def A_lin(self) -> np.ndarray:
+        """State matrix of the linear system (pitch spring everywhere, alpha_s = eta_k = 0)."""
+        A = self.A0.copy()
+        A[:, self.i_alpha] += self.e
+        return A
+
+    def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of the linear system (d/dtau)."""
+        return np.linalg.eigvals(self.A_lin)
+
+    def derivative(self, y: np.ndarray, force_ext: float = 0.0, moment_ext: float = 0.0) -> np.ndarray:
+        """y' of the non-linear system."""
+        f = float(pitch_moment(y[self.i_alpha], self.stiffness))
+        return self.A0 @ y + self.e * f + self.B_in @ np.array([force_ext, moment_ext])
+
+    def circulation(self, y: np.ndarray, ydot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bound circulation Gamma_a and its tau-derivative from the state and its derivative."""
+        return self.Ga_y @ y + self.Ga_yd @ ydot, self.Gd_y @ y + self.Gd_yd @ ydot
+
+    def loads(self, y: np.ndarray, ydot: np.ndarray) -> dict[str, np.ndarray]:
+        """Lift and moment (Eq. 30) for states y (..., n) and their derivatives.
+
+        Returns ``l``, ``m`` (Eq. 30 divided by rho omega_a^2 b^3, b^4), ``cl``
+        = l/U^2, ``cm`` = m/(2U^2) about the elastic axis (nose up) and the
+        generalised forces ``Qh`` = -l/(pi mu r^2), ``Qa`` = m/(pi mu r^2) of Eq. (6).
+        """
+        y = np.asarray(y, dtype=float)
+        ydot = np.asarray(ydot, dtype=float)
+        Ga = y @ self.Ga_y.T + ydot @ self.Ga_yd.T
+        Gd = y @ self.Gd_y.T + ydot @ self.Gd_yd.T
+        U = self.U
+        l = U * Ga @ self.F1 + Gd @ self.F2
+        m = U * Ga @ self.G1 + Gd @ self.G2
+        k = 1.0 / (np.pi * self.section.mu * self.section.r_alpha**2)
+        return {"l": l, "m": m, "cl": l / U**2, "cm": m / (2 * U**2), "Qh": -k * l, "Qa": k * m}
+
+
+def aeroelastic_system(
+    U: float,
+    section: SectionParams | None = None,
+    stiffness: PitchStiffness | None = None,
+    lattice: LatticeParams | None = None,
+    rom: RomParams | None = None,
+    full: bool = False,
+) -> AeroelasticSystem:
+    """Assemble Eq. (35) at reduced velocity U.
+
+    ``full=True`` couples the unreduced continuous wake (every wake element a
+    state, no static correction needed) instead of the R-mode ROM: the
+    reference the ROM converges to as R grows.
+    """
+    U = check_range("U", U, 0.0, U_MAX, lo_open=True)
+    section = SectionParams() if section is None else section
+    stiffness = PitchStiffness() if stiffness is None else stiffness
+    lattice = LatticeParams() if lattice is None else lattice
+    aero = full_aero_model(lattice) if full else reduced_aero_model(lattice, rom)
+    basis = aero.basis
+    n, M, dx = aero.n_states, lattice.n_chord, lattice.dx
+    P, Kw = basis.P, basis.Kw
+    E1, E2 = downwash_matrices(lattice, section.a)
+    F1, F2, G1, G2 = load_vectors(lattice, section.a)
+    k = 1.0 / (np.pi * section.mu * section.r_alpha**2)
+    Q1 = k * np.vstack([-F1, G1])
+    Q2 = k * np.vstack([-F2, G2])
+    Mbar = mass_matrix(section)
+    Klin = linear_stiffness_matrix(section, pitch=1.0)
+
+    PKw = P @ Kw
+    PKwPsi = PKw @ aero.Psi  # (M, n)
+    PKwKs = PKw @ aero.KsCc  # (M, M)
+
+    A_bar = np.zeros((n + 4, n + 4))
+    B_bar = np.zeros((n + 4, n + 4))
+    q, u, v = slice(0, n), slice(n, n + 2), slice(n + 2, n + 4)
+    # aerodynamic rows (38b)
+    A_bar[q, q] = np.eye(n)
+    A_bar[q, v] = -aero.Bq @ E1
+    B_bar[q, q] = (U / dx) * aero.Lam
+    B_bar[q, v] = U * aero.Bq @ E2
+    # kinematics
+    A_bar[u, u] = np.eye(2)
+    B_bar[u, v] = np.eye(2)
+    # structure (31) with the loads eliminated
+    A_bar[v, q] = Q2 @ PKwPsi
+    A_bar[v, v] = Mbar - Q2 @ P @ E1 + dx * (Q1 @ PKwKs @ E1 + Q2 @ PKwKs @ E2)
+    B_bar[v, q] = -U * Q1 @ PKwPsi
+    B_bar[v, u] = -Klin + U**2 * Q1 @ P @ E2
+    B_bar[v, v] = U * (Q1 @ P @ E1 + Q2 @ P @ E2 - dx * Q1 @ PKwKs @ E2)
+
+    A_inv = np.linalg.inv(A_bar)
+    B0 = B_bar.copy()
+    B0[n + 3, n + 1] += 1.0  # remove the linear pitch spring: f(alpha) carries it
+    A0 = A_inv @ B0
+    e = -A_inv[:, n + 3]
+    B_in = A_inv[:, n + 2 : n + 4]
+
+    # Gamma_a = P (E1 u' + U E2 u) - P Kw (Psi q + (dx/U) KsCc (E1 u'' + U E2 u'))
+    Ga_y = np.zeros((M, n + 4))
+    Ga_yd = np.zeros((M, n + 4))
+    Ga_y[:, q] = -PKwPsi
+    Ga_y[:, u] = U * P @ E2
+    Ga_y[:, v] = P @ E1 - dx * PKwKs @ E2
+    Ga_yd[:, v] = -(dx / U) * PKwKs @ E1
+    # Gamma_a' = P (E1 u'' + U E2 u') - P Kw (Psi q' + dx KsCc E2 u'')
+    Gd_y = np.zeros((M, n + 4))
+    Gd_yd = np.zeros((M, n + 4))
+    Gd_y[:, v] = U * P @ E2
+    Gd_yd[:, q] = -PKwPsi
+    Gd_yd[:, v] = P @ E1 - dx * PKwKs @ E2
+
+    return AeroelasticSystem(
+        U=U,
+        section=section,
+        stiffness=stiffness,
+        aero=aero,
+        A_bar=A_bar,
+        B_bar=B_bar,
+        A0=A0,
+        e=e,
+        B_in=B_in,
+        Ga_y=Ga_y,
+        Ga_yd=Ga_yd,
+        Gd_y=Gd_y,
+        Gd_yd=Gd_yd,
+        F1=F1,
+        F2=F2,
+        G1=G1,
+        G2=G2,
+    )

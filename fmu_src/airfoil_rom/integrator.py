@@ -1,0 +1,642 @@
+"""Time integration of the non-smooth aeroelastic system with event location at alpha = +-alpha_s.
+
+The system (see :mod:`airfoil_rom.aeroelastic`) is
+
+    y' = A0 y + e f(alpha) + B_in F_ext,
+
+with f of Eq. (1) piecewise smooth: in the freeplay band (region 0) f = 0, and
+above/below it (region +-1) f = d + eta_k d^3 with d = alpha -+ alpha_s. In each
+region the linear part is constant - A0 in the band, A1 = A0 + e c_alpha^T
+outside - so it is propagated exactly, and only the small cubic term
+eta_k d^3 (one scalar through the column e) is integrated numerically:
+
+* exponential time differencing of fourth order (Cox & Matthews 2002,
+  ETDRK4) in the eigen-coordinates of each region's matrix, where the
+  phi-functions are diagonal and cheap for any step;
+* linear and pure-freeplay systems (eta_k = 0) are therefore propagated
+  exactly (to rounding) between switching events;
+* the crossings of alpha = +-alpha_s are located on the step's cubic Hermite
+  interpolant of (alpha, alpha') and refined by Newton iterations on the
+  integrator itself (safeguarded by bisection) to ~1e-15 rad, the step is
+  split there and continues with the other region's dynamics. Grazing
+  crossings inside one step (out and back in) are caught from the
+  interpolant's interior extremum.
+
+Each step costs two small complex mat-vec products and a few scalar
+operations; the stage values of alpha needed by ETDRK4 are obtained from
+scalar projections, never from full stage vectors.
+
+References
+----------
+Cox, S.M., Matthews, P.C., 2002. Exponential time differencing for stiff
+systems. J. Comput. Phys. 176, 430-455.
+Henon, M., 1982. On the numerical computation of Poincare maps. Physica D 5,
+412-414 (the idea of integrating exactly to a switching surface).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .aeroelastic import AeroelasticSystem
+from .parameters import check_range
+
+__all__ = [
+    "DivergenceError",
+    "IntegratorState",
+    "PiecewiseIntegrator",
+    "SimulationResult",
+    "simulate",
+    "DEFAULT_STEP",
+    "ALPHA_LIMIT",
+    "H_LIMIT",
+]
+
+DEFAULT_STEP = 0.05
+#: A motion with |alpha| above this (rad, 60 deg) or |h_bar| above H_LIMIT is
+#: treated as divergent: far outside the small-angle, attached-flow model.
+ALPHA_LIMIT = math.radians(60.0)
+H_LIMIT = 100.0
+_MAX_EVENTS_PER_STEP = 64
+
+
+class DivergenceError(RuntimeError):
+    """The motion left the model's range of validity (see ALPHA_LIMIT, H_LIMIT)."""
+
+
+def _phi_functions(x: np.ndarray):
+    """phi_0..phi_3 of complex x, elementwise, accurate near 0 (Taylor for |x| < 0.5)."""
+    e = np.exp(x)
+    small = np.abs(x) < 0.5
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p1 = (e - 1.0) / x
+        p2 = (e - 1.0 - x) / x**2
+        p3 = (e - 1.0 - x - 0.5 * x**2) / x**3
+    if small.any():
+        xs = x[small]
+        s1 = np.zeros_like(xs)
+        s2 = np.zeros_like(xs)
+        s3 = np.zeros_like(xs)
+        # phi_k(x) = sum_j x^j / (j + k)!
+        term = np.ones_like(xs)
+        for j in range(20):
+            s1 += term / math.factorial(j + 1)
+            s2 += term / math.factorial(j + 2)
+            s3 += term / math.factorial(j + 3)
+            term = term * xs
+        p1[small], p2[small], p3[small] = s1, s2, s3
+    return e, p1, p2, p3
+
+
+@dataclass
+class _Region:
+    """Eigen-decomposition of one region's matrix and its per-step coefficients."""
+
+    D: np.ndarray
+    V: np.ndarray
+    Vinv: np.ndarray
+    e_t: np.ndarray  # V^-1 e
+    Bin_t: np.ndarray  # V^-1 B_in
+    const_t: np.ndarray  # V^-1 (constant forcing of the region, per unit alpha_s)
+    c_a: np.ndarray  # row of V giving alpha
+    c_ad: np.ndarray  # row of V giving alpha'
+    steps: dict = field(default_factory=dict)
+
+
+@dataclass
+class _Step:
+    """ETDRK4 coefficients of one region for one step h."""
+
+    h: float
+    E: np.ndarray
+    proj: np.ndarray  # (4, n): alpha, alpha', alpha of E z, alpha of E2 z
+    W: np.ndarray  # (n, 3): columns multiplying g_z, g_a + g_b, g_c
+    hphi1: np.ndarray  # h phi1(Dh), multiplies the constant forcing
+    Qv: np.ndarray  # (h/2) phi1(Dh/2)
+    E2Qv: np.ndarray
+    se: float
+    te: float
+
+
+@dataclass
+class IntegratorState:
+    """Everything needed to continue a run bit for bit."""
+
+    t: float
+    region: int
+    z: np.ndarray
+    force_ext: float
+    moment_ext: float
+    n_events: int
+
+
+class PiecewiseIntegrator:
+    """Advance the aeroelastic system through time, locating alpha = +-alpha_s exactly.
+
+    Parameters
+    ----------
+    system : the assembled system at one U.
+    y0 : initial state (n + 4,).
+    h_max : largest internal step in tau (steps are shortened to land exactly
+        on every requested time).
+    t0 : initial time.
+    """
+
+    def __init__(self, system: AeroelasticSystem, y0, h_max: float = DEFAULT_STEP, t0: float = 0.0):
+        self.h_max = check_range("h_max", h_max, 0.0, 10.0, lo_open=True)
+        self.t = float(t0)
+        self.force_ext = 0.0
+        self.moment_ext = 0.0
+        self.n_events = 0
+        self._set_system(system)
+        y0 = np.asarray(y0, dtype=float)
+        if y0.shape != (system.n,):
+            raise ValueError(f"y0 must have shape ({system.n},), got {y0.shape}")
+        if not np.all(np.isfinite(y0)):
+            raise ValueError("y0 must be finite")
+        self._load_state(y0)
+
+    # -- set-up -----------------------------------------------------------
+    def _set_system(self, system: AeroelasticSystem) -> None:
+        self.system = system
+        st = system.stiffness
+        self.alpha_s = st.alpha_s
+        self.eta = st.eta_k
+        ia, iad = system.i_alpha, system.i_alphadot
+        # alpha_s = 0: one smooth region (A1 everywhere, g = eta alpha^3)
+        self.single_region = self.alpha_s == 0.0
+        regions = {}
+        for key, A in ((0, system.A0), (1, system.A_lin)):
+            if key == 0 and self.single_region:
+                continue
+            D, V = np.linalg.eig(A)
+            Vinv = np.linalg.inv(V)
+            if np.linalg.cond(V) > 1e12:
+                raise RuntimeError(
+                    "the state matrix is too close to defective for the exponential integrator "
+                    f"(cond(V) = {np.linalg.cond(V):.2e}) at U = {system.U:g}"
+                )
+            regions[key] = _Region(
+                D=D,
+                V=V,
+                Vinv=Vinv,
+                e_t=Vinv @ system.e,
+                Bin_t=Vinv @ system.B_in,
+                const_t=-(Vinv @ system.e),  # region +1: constant -alpha_s e
+                c_a=V[ia].copy(),
+                c_ad=V[iad].copy(),
+            )
+        self._regions = regions
+        self._chat = {}
+
+    def _region_data(self, r: int) -> _Region:
+        return self._regions[0 if r == 0 else 1]
+
+    def _const_hat(self, r: int) -> np.ndarray:
+        """V^-1 times the constant forcing of region r (freeplay offset and inputs)."""
+        key = (r, self.force_ext, self.moment_ext)
+        c = self._chat.get(key)
+        if c is None:
+            reg = self._region_data(r)
+            c = reg.Bin_t @ np.array([self.force_ext, self.moment_ext])
+            if r != 0 and not self.single_region:
+                c = c + r * self.alpha_s * reg.const_t
+            if len(self._chat) > 16:
+                self._chat.clear()
+            self._chat[key] = c
+        return c
+
+    def _coefficients(self, reg: _Region, h: float, store: bool = True) -> _Step:
+        st = reg.steps.get(h)
+        if st is not None:
+            return st
+        x = reg.D * h
+        E, p1, p2, p3 = _phi_functions(x)
+        E2, q1, _, _ = _phi_functions(0.5 * x)
+        f1 = p1 - 3.0 * p2 + 4.0 * p3
+        f2 = p2 - 2.0 * p3
+        f3 = -p2 + 4.0 * p3
+        Qv = 0.5 * h * q1
+        ca = reg.c_a
+        st = _Step(
+            h=h,
+            E=E,
+            proj=np.vstack([ca, reg.c_ad, ca * E, ca * E2]),
+            W=np.column_stack([h * f1 * reg.e_t, 2.0 * h * f2 * reg.e_t, h * f3 * reg.e_t]),
+            hphi1=h * p1,
+            Qv=Qv,
+            E2Qv=E2 * Qv,
+            se=float((ca @ (Qv * reg.e_t)).real),
+            te=float((ca @ (E2 * Qv * reg.e_t)).real),
+        )
+        if store:
+            if len(reg.steps) > 8:
+                reg.steps.clear()
+            reg.steps[h] = st
+        return st
+
+    def _region_of(self, alpha: float, alphadot: float) -> int:
+        if self.single_region:
+            return 1
+        s = self.alpha_s
+        if alpha > s or (alpha == s and alphadot > 0):
+            return 1
+        if alpha < -s or (alpha == -s and alphadot < 0):
+            return -1
+        return 0
+
+    def _load_state(self, y: np.ndarray) -> None:
+        sys = self.system
+        self.region = self._region_of(y[sys.i_alpha], y[sys.i_alphadot])
+        self.z = self._region_data(self.region).Vinv @ y.astype(complex)
+
+    # -- public state -------------------------------------------------------
+    @property
+    def y(self) -> np.ndarray:
+        """Current real state."""
+        return (self._region_data(self.region).V @ self.z).real
+
+    def set_inputs(self, force_ext: float = 0.0, moment_ext: float = 0.0) -> None:
+        """External generalised forces, held constant until changed."""
+        self.force_ext = float(force_ext)
+        self.moment_ext = float(moment_ext)
+
+    def set_system(self, system: AeroelasticSystem) -> None:
+        """Switch to another system (e.g. a new U) and continue from the current state."""
+        y = self.y
+        if system.n != self.system.n:
+            raise ValueError("the new system has a different state dimension")
+        self._set_system(system)
+        self._load_state(y)
+
+    def set_state(self, y, t: float | None = None) -> None:
+        y = np.asarray(y, dtype=float)
+        self._load_state(y)
+        if t is not None:
+            self.t = float(t)
+
+    def snapshot(self) -> IntegratorState:
+        return IntegratorState(
+            self.t, self.region, self.z.copy(), self.force_ext, self.moment_ext, self.n_events
+        )
+
+    def restore(self, s: IntegratorState) -> None:
+        self.t, self.region, self.z = s.t, s.region, s.z.copy()
+        self.force_ext, self.moment_ext, self.n_events = s.force_ext, s.moment_ext, s.n_events
+
+    # -- stepping -----------------------------------------------------------
+    def _g(self, alpha: float, r: int) -> float:
+        if r == 0:
+            return 0.0
+        d = alpha - r * self.alpha_s if not self.single_region else alpha
+        return self.eta * d * d * d
+
+    def _step(self, z: np.ndarray, r: int, st: _Step, c_hat: np.ndarray):
+        """One ETDRK4 step of region r; returns (z_new, alpha, alpha')."""
+        reg_is_linear = r == 0 or self.eta == 0.0
+        if reg_is_linear:
+            zn = st.E * z + st.hphi1 * c_hat
+        else:
+            pr = st.proj @ z
+            p1, p2 = pr[2].real, pr[3].real
+            alpha0 = pr[0].real
+            ca = st.proj[0]
+            sc = float((ca @ (st.Qv * c_hat)).real)
+            tc = float((ca @ (st.E2Qv * c_hat)).real)
+            g = self._g
+            gz = g(alpha0, r)
+            ga = g(p2 + st.se * gz + sc, r)
+            gb = g(p2 + st.se * ga + sc, r)
+            gc = g(p1 + st.te * gz + tc + st.se * (2.0 * gb - gz) + sc, r)
+            zn = st.E * z + st.W @ np.array([gz, ga + gb, gc]) + st.hphi1 * c_hat
+        out = st.proj[:2] @ zn
+        return zn, out[0].real, out[1].real
+
+    def _boundaries(self, r: int):
+        """(boundary, sigma) pairs: inside region r means sigma (alpha - b) >= 0."""
+        if self.single_region:
+            return ()
+        s = self.alpha_s
+        if r == 0:
+            return ((s, -1.0), (-s, 1.0))
+        return ((s, 1.0),) if r == 1 else ((-s, -1.0),)
+
+    def _substep(self, z, r, h, c_hat):
+        st = self._coefficients(self._region_data(r), h, store=False)
+        return self._step(z, r, st, c_hat)
+
+    def _locate(self, z, r, h, b, sigma, lo, hi, guess, c_hat):
+        """Root of sigma (alpha(theta h) - b) in [lo, hi] with S(lo) > 0 >= S(hi)."""
+        theta = min(max(guess, lo), hi)
+        tol = 1e-15 * max(1.0, abs(b))
+        for _ in range(60):
+            zn, a, ad = self._substep(z, r, theta * h, c_hat)
+            S = sigma * (a - b)
+            if abs(S) <= tol:
+                return theta, zn, a, ad
+            if S > 0:
+                lo = theta
+            else:
+                hi = theta
+            if (hi - lo) * h < 1e-15:
+                break
+            dS = sigma * ad * h
+            new = theta - S / dS if dS != 0 else 0.5 * (lo + hi)
+            if not (lo < new < hi):
+                new = 0.5 * (lo + hi)
+            theta = new
+        if S > 0:  # not converged from inside: take the bracket's outside end
+            theta = hi
+            zn, a, ad = self._substep(z, r, theta * h, c_hat)
+        return theta, zn, a, ad
+
+    def _advance_step(self, h: float) -> None:
+        """Advance by h, splitting the step at every crossing of +-alpha_s."""
+        remaining = h
+        events = 0
+        just_switched = False
+        while True:
+            r = self.region
+            reg = self._region_data(r)
+            c_hat = self._const_hat(r)
+            st = self._coefficients(reg, remaining, store=remaining == h)
+            z0 = self.z
+            out0 = st.proj[:2] @ z0
+            a0, ad0 = out0[0].real, out0[1].real
+            zn, a1, ad1 = self._step(z0, r, st, c_hat)
+            hit = None
+            for b, sigma in self._boundaries(r):
+                S1 = sigma * (a1 - b)
+                S0 = sigma * (a0 - b)
+                # cubic Hermite of S on [0, 1]
+                d0, d1 = sigma * ad0 * remaining, sigma * ad1 * remaining
+                if S1 < 0:
+                    lo, hi = 0.0, 1.0
+                    if just_switched or S0 <= 0:
+                        tm = _hermite_extremum(S0, S1, d0, d1, want_max=True)
+                        if tm is None:
+                            lo = None
+                        else:
+                            zm, am, _ = self._substep(z0, r, tm * remaining, c_hat)
+                            lo = tm if sigma * (am - b) > 0 else None
+                    if lo is None:
+                        hit = (0.0, None, b, sigma)  # never really entered: switch back now
+                        break
+                    guess = _hermite_root(S0, S1, d0, d1, lo, hi)
+                    cand = (guess, lo, hi, b, sigma)
+                else:
+                    tm = _hermite_extremum(S0, S1, d0, d1, want_max=False)
+                    if tm is None or _hermite_value(S0, S1, d0, d1, tm) >= 0:
+                        continue
+                    zm, am, _ = self._substep(z0, r, tm * remaining, c_hat)
+                    if sigma * (am - b) >= 0:
+                        continue
+                    guess = _hermite_root(S0, S1, d0, d1, 0.0, tm)
+                    cand = (guess, 0.0, tm, b, sigma)
+                if hit is None or cand[0] < hit[0]:
+                    hit = cand
+            if hit is None:
+                self.z = zn
+                self._check_bounds(a1)
+                return
+            events += 1
+            self.n_events += 1
+            if events > _MAX_EVENTS_PER_STEP:
+                raise RuntimeError(
+                    f"more than {_MAX_EVENTS_PER_STEP} switching events in one step at t = {self.t:g}"
+                )
+            if hit[1] is None:  # immediate switch back (tangential graze)
+                b, sigma = hit[2], hit[3]
+                theta, zc = 0.0, z0
+            else:
+                guess, lo, hi, b, sigma = hit
+                theta, zc, _, _ = self._locate(z0, r, remaining, b, sigma, lo, hi, guess, c_hat)
+            y = (reg.V @ zc).real
+            new_r = (1 if b > 0 else -1) if r == 0 else 0
+            self.region = new_r
+            self.z = self._region_data(new_r).Vinv @ y.astype(complex)
+            remaining = remaining * (1.0 - theta)
+            just_switched = True
+            if remaining <= 1e-14 * h:
+                return
+
+    def _check_bounds(self, alpha: float) -> None:
+        if not (abs(alpha) <= ALPHA_LIMIT):
+            y = self.y
+            raise DivergenceError(
+                f"divergent motion at tau = {self.t:.6g}: |alpha| = {math.degrees(abs(alpha)):.4g} deg "
+                f"exceeds the bound {math.degrees(ALPHA_LIMIT):g} deg "
+                f"(h = {y[self.system.i_h]:.4g}; U = {self.system.U:g})"
+            )
+
+    def advance(self, dt: float) -> None:
+        """Advance exactly by dt (> 0) in steps no longer than h_max."""
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be positive and finite, got {dt!r}")
+        n = max(1, math.ceil(dt / self.h_max - 1e-9))
+        h = dt / n
+        t0 = self.t
+        for i in range(n):
+            self._advance_step(h)
+            self.t = t0 + (i + 1) * h
+        y = self.y
+        if abs(y[self.system.i_h]) > H_LIMIT or not np.all(np.isfinite(y)):
+            raise DivergenceError(
+                f"divergent motion at tau = {self.t:.6g}: |h| = {abs(y[self.system.i_h]):.4g} "
+                f"exceeds the bound {H_LIMIT:g} (U = {self.system.U:g})"
+            )
+
+    def derivative(self, y: np.ndarray | None = None) -> np.ndarray:
+        """y' at the current (or given) state, with the current inputs."""
+        y = self.y if y is None else y
+        return self.system.derivative(y, self.force_ext, self.moment_ext)
+
+
+def _hermite_value(S0, S1, d0, d1, t):
+    t2, t3 = t * t, t * t * t
+    return (2 * t3 - 3 * t2 + 1) * S0 + (t3 - 2 * t2 + t) * d0 + (-2 * t3 + 3 * t2) * S1 + (t3 - t2) * d1
+
+
+def _hermite_extremum(S0, S1, d0, d1, want_max: bool):
+    """Interior stationary point of the cubic Hermite on (0, 1) (max or min), or None."""
+    # H'(t) = 3A t^2 + 2B t + C with H = A t^3 + B t^2 + C t + S0
+    A = 2 * S0 + d0 - 2 * S1 + d1
+    B = -3 * S0 - 2 * d0 + 3 * S1 - d1
+    C = d0
+    roots = []
+    if abs(A) > 1e-300:
+        disc = B * B - 3 * A * C
+        if disc >= 0:
+            sq = math.sqrt(disc)
+            roots = [(-B - sq) / (3 * A), (-B + sq) / (3 * A)]
+    elif abs(B) > 1e-300:
+        roots = [-C / (2 * B)]
+    best = None
+    for t in roots:
+        if 0.0 < t < 1.0:
+            curv = 6 * A * t + 2 * B
+            if (want_max and curv < 0) or (not want_max and curv > 0):
+                if best is None:
+                    best = t
+    return best
+
+
+def _hermite_root(S0, S1, d0, d1, lo, hi):
+    """A root of the Hermite cubic in [lo, hi] by bisection + secant (a starting guess)."""
+    flo = _hermite_value(S0, S1, d0, d1, lo)
+    fhi = _hermite_value(S0, S1, d0, d1, hi)
+    if flo == fhi:
+        return 0.5 * (lo + hi)
+    for _ in range(40):
+        mid = lo - flo * (hi - lo) / (fhi - flo)
+        if not (lo < mid < hi):
+            mid = 0.5 * (lo + hi)
+        fm = _hermite_value(S0, S1, d0, d1, mid)
+        if (fm > 0) == (flo > 0):
+            lo, flo = mid, fm
+        else:
+            hi, fhi = mid, fm
+        if hi - lo < 1e-12:
+            break
+    return 0.5 * (lo + hi)
+
+
+@dataclass
+class SimulationResult:
+    """Time history on a uniform output grid.
+
+    Attributes
+    ----------
+    t : (n_t,) times tau.
+    y : (n_t, n) states.
+    ydot : (n_t, n) state derivatives.
+    system : the system integrated.
+    n_events : number of switching events located.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    ydot: np.ndarray
+    system: AeroelasticSystem
+    n_events: int
+
+    @property
+    def h(self) -> np.ndarray:
+        return self.y[:, self.system.i_h]
+
+    @property
+    def alpha(self) -> np.ndarray:
+        return self.y[:, self.system.i_alpha]
+
+    @property
+    def hdot(self) -> np.ndarray:
+        return self.y[:, self.system.i_hdot]
+
+    @property
+    def alphadot(self) -> np.ndarray:
+        return self.y[:, self.system.i_alphadot]
+
+    def loads(self) -> dict[str, np.ndarray]:
+        return self.system.loads(self.y, self.ydot)
+
+
+def simulate(
+    system: AeroelasticSystem,
+    y0,
+    t_end: float,
+    dt_out: float = 0.05,
+    h_max: float = DEFAULT_STEP,
+    force_ext: float = 0.0,
+    moment_ext: float = 0.0,
+) -> SimulationResult:
+    """Integrate from tau = 0 to t_end with outputs every dt_out (t_end a multiple of dt_out)."""
+    t_end = check_range("t_end", t_end, 0.0, 1e9, lo_open=True)
+    dt_out = check_range("dt_out", dt_out, 0.0, t_end, lo_open=True)
+    n_out = int(round(t_end / dt_out))
+    integ = PiecewiseIntegrator(system, y0, h_max=h_max)
+    integ.set_inputs(force_ext, moment_ext)
+    Y = np.empty((n_out + 1, system.n))
+    Y[0] = integ.y
+    for i in range(1, n_out + 1):
+        integ.advance(dt_out)
+        Y[i] = integ.y
+    t = dt_out * np.arange(n_out + 1)
+    from .structure import pitch_moment
+
+    f = pitch_moment(Y[:, system.i_alpha], system.stiffness)
+    Yd = Y @ system.A0.T + np.outer(f, system.e) + system.B_in @ np.array([force_ext, moment_ext])
+    return SimulationResult(t=t, y=Y, ydot=Yd, system=system, n_events=integ.n_events)
+
+
+def simulate_solve_ivp(
+    system: AeroelasticSystem,
+    y0,
+    t_end: float,
+    dt_out: float = 0.05,
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+    method: str = "DOP853",
+    force_ext: float = 0.0,
+    moment_ext: float = 0.0,
+) -> SimulationResult:
+    """Reference integration with :func:`scipy.integrate.solve_ivp` and event location.
+
+    The integration is restarted at every crossing of alpha = +-alpha_s (a
+    terminal event), so that no step straddles the slope discontinuity of the
+    pitch moment. Used to validate :func:`simulate` and as the benchmark baseline.
+    """
+    from scipy.integrate import solve_ivp
+
+    from .structure import pitch_moment
+
+    n_out = int(round(t_end / dt_out))
+    t_grid = dt_out * np.arange(n_out + 1)
+    A0, e, Bu = system.A0, system.e, system.B_in @ np.array([force_ext, moment_ext])
+    st = system.stiffness
+    ia = system.i_alpha
+
+    def rhs(t, y):
+        return A0 @ y + e * float(pitch_moment(y[ia], st)) + Bu
+
+    events = []
+    if st.alpha_s > 0:
+        for b in (st.alpha_s, -st.alpha_s):
+            def ev(t, y, b=b):
+                return y[ia] - b
+            ev.terminal = True
+            events.append(ev)
+    Y = np.empty((n_out + 1, system.n))
+    Y[0] = y0
+    t, y = 0.0, np.asarray(y0, dtype=float)
+    filled = 1
+    n_events = 0
+    while t < t_end * (1 - 1e-15):
+        # events that start at the boundary are skipped by nudging the start past them
+        sol = solve_ivp(rhs, (t, t_end), y, method=method, rtol=rtol, atol=atol,
+                        dense_output=True, events=events or None)
+        t_stop = sol.t[-1]
+        while filled <= n_out and t_grid[filled] <= t_stop:
+            Y[filled] = sol.sol(t_grid[filled])
+            filled += 1
+        if sol.status == 1:
+            n_events += 1
+            # step just past the event so the restarted run does not stop on it again
+            t_new = t_stop
+            y = sol.y[:, -1]
+            tiny = 1e-12
+            y = sol.sol(min(t_new + tiny, t_end)) if t_new + tiny < t_end else y
+            t = min(t_new + tiny, t_end)
+            while filled <= n_out and t_grid[filled] <= t:
+                Y[filled] = sol.sol(t_grid[filled]) if t_grid[filled] <= t_stop else y
+                filled += 1
+        else:
+            t = t_end
+    f = pitch_moment(Y[:, ia], st)
+    Yd = Y @ A0.T + np.outer(f, e) + Bu
+    return SimulationResult(t=t_grid, y=Y, ydot=Yd, system=system, n_events=n_events)
+
+
+__all__.append("simulate_solve_ivp")

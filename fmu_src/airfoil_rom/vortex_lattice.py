@@ -1,0 +1,341 @@
+"""2-D unsteady vortex lattice: discrete time (Eqs. 10-15) and continuous time (Eqs. 16-21).
+
+Geometry (lengths in semichords b): the chord runs from x = -1 (leading edge)
+to x = +1 (trailing edge) in M elements of length dx = 2/M; the wake continues
+with ``n_wake`` elements of the same length. Vortex j sits at its element's
+quarter point, collocation point i at its element's three-quarter point.
+
+Dimensionless quantities (Section 3.1): Gamma_bar = Gamma / (omega_alpha b^2),
+W_bar = W / (omega_alpha b) (downwash, positive down), tau = omega_alpha t,
+U = U_inf / (omega_alpha b). One wake element is convected per
+dtau = dx / U.
+
+The U- and section-independent parts - the matrix logarithm of Eq. (21) and
+the eigen-decomposition of Eq. (23) - form a :class:`LatticeBasis`, computed
+once per lattice and cached in memory and on disk (:mod:`airfoil_rom.cache`).
+
+References
+----------
+Zhao, Y.H., Hu, H.Y., 2004. Aeroelastic analysis of a non-linear airfoil based
+on unsteady vortex lattice model. J. Sound Vib. 276, 491-510.
+Hall, K.C., 1994. Eigenanalysis of unsteady flows about airfoils, cascades and
+wings. AIAA J. 32, 2426-2432.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import warnings
+from dataclasses import asdict, dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.linalg as sla
+
+from .cache import cached_arrays
+from .parameters import LatticeParams
+
+__all__ = [
+    "lattice_geometry",
+    "kernel_matrices",
+    "discrete_matrices",
+    "continuous_matrices",
+    "LatticeBasis",
+    "lattice_basis",
+    "clear_memory_cache",
+]
+
+log = logging.getLogger(__name__)
+
+
+def lattice_geometry(lat: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
+    """Vortex positions xi (N,) and collocation points x_3/4 (M,), in semichords."""
+    M, dx = lat.n_chord, lat.dx
+    n = M + lat.n_wake
+    xi = -1.0 + dx * (np.arange(n) + 0.25)
+    xc = -1.0 + dx * (np.arange(M) + 0.75)
+    return xi, xc
+
+
+def kernel_matrices(lat: LatticeParams) -> tuple[np.ndarray, np.ndarray]:
+    """Kernel matrices K_a (M x M) and K_w (M x n_wake) of Eqs. (10)-(12).
+
+    [K]_ij = 1 / (2 pi (x_i,3/4 - xi_j)): the downwash (positive down) at
+    collocation point i induced by a unit clockwise vortex at xi_j.
+    """
+    xi, xc = lattice_geometry(lat)
+    K = 1.0 / (2.0 * np.pi * (xc[:, None] - xi[None, :]))
+    return K[:, : lat.n_chord], K[:, lat.n_chord :]
+
+
+def _shedding_factor(lat: LatticeParams) -> tuple[float, float]:
+    """(factor on the bound-circulation change, C_w(1,1)) of the shedding condition."""
+    return (2.0, -1.0) if lat.shedding == "paper" else (1.0, 0.0)
+
+
+def discrete_matrices(lat: LatticeParams) -> dict[str, np.ndarray]:
+    """Discrete-time wake equations, Eqs. (13)-(15).
+
+    ``A_d Gamma_w^{n+1} = B_d Gamma_w^n + G (W^{n+1} - W^n)``, i.e. Eq. (14) with
+    C_d = G dtau and the input a backward difference of the downwash. A_d, B_d
+    and G depend on the lattice only, not on U or dtau.
+
+    Shedding (13c): paper form Gamma_{M+1}^{n+1} + Gamma_{M+1}^n =
+    -2 sum(Gamma_a^{n+1} - Gamma_a^n) (the -2S rows and C_w(1,1) = -1 of Eq. 15),
+    a trapezoidal form of Kelvin's theorem (16a); Hall's form has factor 1
+    and C_w(1,1) = 0. Convection (13d) and the relaxed last element (13e) fill C_w.
+
+    Returns a dict with ``Ad``, ``Bd``, ``G`` and ``Cw``.
+    """
+    Ka, Kw = kernel_matrices(lat)
+    P = np.linalg.inv(Ka)
+    nw, M = lat.n_wake, lat.n_chord
+    fac, cw11 = _shedding_factor(lat)
+    G = np.zeros((nw, M))
+    G[0] = -fac * P.sum(axis=0)  # -fac * S K_a^-1
+    Cw = np.eye(nw, k=-1)
+    Cw[0, 0] = cw11
+    Cw[-1, -1] = lat.relaxation
+    GK = G @ Kw
+    return {"Ad": GK + np.eye(nw), "Bd": GK + Cw, "G": G, "Cw": Cw}
+
+
+def continuous_matrices(lat: LatticeParams) -> dict[str, np.ndarray]:
+    """A_c and C_c of Eq. (18): ``A_c dGamma_w/dtau = (U/dx) B_c Gamma_w + C_c dW/dtau``.
+
+    The first row is Kelvin's theorem (16a), -S dGamma_a/dtau = U Gamma_{M+1}/dx,
+    with Gamma_a eliminated by Eq. (13a); the other rows have identity on the
+    left. B_c is not formed from the finite differences (16b)-(16c) (whose
+    printed signs do not follow from convection) but from Eq. (21).
+    """
+    Ka, Kw = kernel_matrices(lat)
+    P = np.linalg.inv(Ka)
+    nw, M = lat.n_wake, lat.n_chord
+    Cc = np.zeros((nw, M))
+    Cc[0] = P.sum(axis=0)  # S K_a^-1
+    Ac = Cc @ Kw
+    Ac[1:, 1:] += np.eye(nw - 1)
+    return {"Ac": Ac, "Cc": Cc}
+
+
+def _real_canonical(lam: np.ndarray, V: np.ndarray):
+    """Real canonical form (Eq. 24), modes ordered by distance from the origin.
+
+    Returns (eigs, Lam, Psi, is_pair_start) where ``eigs`` lists the
+    eigenvalue belonging to each column (for a pair: the +Im member twice, as
+    sigma and conj(sigma)), Lam is block diagonal with 2x2 blocks
+    [[Re s, Im s], [-Im s, Re s]] built from the eigenvector of the +Im member
+    (with the conjugate the block would be transposed).
+    """
+    n = lam.size
+    real_idx = [i for i in range(n) if lam[i].imag == 0.0]
+    pos_idx = [i for i in range(n) if lam[i].imag > 0.0]
+    n_neg = sum(1 for i in range(n) if lam[i].imag < 0.0)
+    if n_neg != len(pos_idx):
+        raise RuntimeError("eigenvalues of the wake operator are not in conjugate pairs")
+    modes = [(abs(lam[i]), i, False) for i in real_idx] + [(abs(lam[i]), i, True) for i in pos_idx]
+    modes.sort(key=lambda m: (m[0], m[1]))
+    Lam = np.zeros((n, n))
+    Psi = np.zeros((n, n))
+    eigs = np.zeros(n, dtype=complex)
+    pair_start = np.zeros(n, dtype=bool)  # column starts a 2x2 block
+    second = np.zeros(n, dtype=bool)  # column is the second of a pair
+    c = 0
+    for _, i, is_pair in modes:
+        v = V[:, i]
+        if is_pair:
+            s = lam[i]
+            v = v / np.linalg.norm(v)
+            Psi[:, c], Psi[:, c + 1] = v.real, v.imag
+            Lam[c : c + 2, c : c + 2] = [[s.real, s.imag], [-s.imag, s.real]]
+            eigs[c], eigs[c + 1] = s, np.conj(s)
+            pair_start[c] = True
+            second[c + 1] = True
+            c += 2
+        else:
+            v = v.real / np.linalg.norm(v.real)
+            Psi[:, c] = v
+            Lam[c, c] = lam[i].real
+            eigs[c] = lam[i].real
+            c += 1
+    return eigs, Lam, Psi, second
+
+
+@dataclass(frozen=True, eq=False)
+class LatticeBasis:
+    """U- and section-independent quantities of one lattice.
+
+    Attributes
+    ----------
+    params : the lattice.
+    Ka, Kw : kernel matrices (Eqs. 11-12); P = K_a^-1.
+    Ac, Cc : Eq. (18).
+    Ad, Bd, G : Eq. (14) (C_d = G dtau).
+    log_map : A_c^-1 B_c = ln(A_d^-1 B_d), Eq. (21) (so B_c = A_c log_map).
+    eigs : continuous eigenvalues of log_map, one per column of Psi, ordered by
+        distance from the origin (they are per convected element: multiply by
+        U/dx for d/dtau).
+    Lam, Psi, PhiT : real canonical form Lam = PhiT log_map Psi, PhiT = Psi^-1 (Eqs. 23-24).
+    second_of_pair : True where a column is the second (Im) column of a pair.
+    discrete_eigs : eigenvalues of A_d^-1 B_d (Fig. 4a).
+    logm_error : relative residual ||expm(log_map) - A_d^-1 B_d|| / ||A_d^-1 B_d||.
+    origin : "built", "disk" or "memory".
+    """
+
+    params: LatticeParams
+    Ka: np.ndarray
+    Kw: np.ndarray
+    Ac: np.ndarray
+    Cc: np.ndarray
+    Ad: np.ndarray
+    Bd: np.ndarray
+    G: np.ndarray
+    log_map: np.ndarray
+    eigs: np.ndarray
+    Lam: np.ndarray
+    Psi: np.ndarray
+    PhiT: np.ndarray
+    second_of_pair: np.ndarray
+    discrete_eigs: np.ndarray
+    logm_error: float
+    origin: str = "built"
+
+    @cached_property
+    def P(self) -> np.ndarray:
+        return np.linalg.inv(self.Ka)
+
+    @cached_property
+    def Ac_inv(self) -> np.ndarray:
+        return np.linalg.inv(self.Ac)
+
+    @property
+    def n_wake(self) -> int:
+        return self.params.n_wake
+
+    @property
+    def dx(self) -> float:
+        return self.params.dx
+
+    def valid_mode_counts(self, limit: int | None = None) -> list[int]:
+        """All R that do not split a complex pair (up to ``limit``)."""
+        n = self.n_wake if limit is None else min(limit, self.n_wake)
+        return [r for r in range(1, n + 1) if r == self.n_wake or not self.second_of_pair[r]]
+
+    def check_mode_count(self, R: int) -> None:
+        """Raise ValueError if R exceeds the available modes or splits a pair."""
+        if R < 1 or R > self.n_wake:
+            raise ValueError(
+                f"n_modes = {R} is outside its valid range [1, {self.n_wake}] "
+                f"(the lattice has n_wake = {self.n_wake} aerodynamic modes)"
+            )
+        if R < self.n_wake and self.second_of_pair[R]:
+            ok = self.valid_mode_counts(R + 2)
+            lo = max(r for r in ok if r < R)
+            hi = min(r for r in ok if r > R)
+            raise ValueError(
+                f"n_modes = {R} splits a complex-conjugate pair of aerodynamic modes; "
+                f"use {lo} or {hi} (valid values do not end between the two members of a pair)"
+            )
+
+
+_ARRAY_FIELDS = ("log_map", "eigs", "Lam", "Psi", "PhiT", "second_of_pair", "discrete_eigs", "logm_error")
+
+
+def _build_arrays(lat: LatticeParams) -> dict[str, np.ndarray]:
+    d = discrete_matrices(lat)
+    T = np.linalg.solve(d["Ad"], d["Bd"])
+    with warnings.catch_warnings():
+        # scipy warns when its own error estimate exceeds 1e-7 relative; we measure
+        # the residual ourselves below and record it with the basis.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        L = sla.logm(T)
+    if np.iscomplexobj(L):
+        if np.abs(L.imag).max() > 1e-6 * max(1.0, np.abs(L.real).max()):
+            raise RuntimeError(
+                "the discrete wake map has no real logarithm (a negative real eigenvalue); "
+                "change n_wake or relaxation"
+            )
+        L = L.real
+    resid = np.linalg.norm(sla.expm(L) - T) / np.linalg.norm(T)
+    lam, V = np.linalg.eig(L)
+    eigs, Lam, Psi, second = _real_canonical(lam, V)
+    PhiT = np.linalg.inv(Psi)
+    return {
+        "log_map": L,
+        "eigs": eigs,
+        "Lam": Lam,
+        "Psi": Psi,
+        "PhiT": PhiT,
+        "second_of_pair": second,
+        "discrete_eigs": np.linalg.eigvals(T),
+        "logm_error": np.array(resid),
+    }
+
+
+_MEMORY: dict[LatticeParams, LatticeBasis] = {}
+_LOCK = threading.Lock()
+
+
+def clear_memory_cache() -> None:
+    """Forget the in-memory bases (the disk cache is kept)."""
+    with _LOCK:
+        _MEMORY.clear()
+
+
+def lattice_basis(lat: LatticeParams | None = None, use_disk: bool = True) -> LatticeBasis:
+    """The :class:`LatticeBasis` of ``lat``, from memory, disk, or built (a few seconds at M = 40)."""
+    lat = LatticeParams() if lat is None else lat
+    with _LOCK:
+        hit = _MEMORY.get(lat)
+    if hit is not None:
+        return hit
+    nw = lat.n_wake
+    shapes = {
+        "log_map": (nw, nw),
+        "eigs": (nw,),
+        "Lam": (nw, nw),
+        "Psi": (nw, nw),
+        "PhiT": (nw, nw),
+        "second_of_pair": (nw,),
+        "discrete_eigs": (nw,),
+        "logm_error": (),
+    }
+    key = {k: (repr(v) if isinstance(v, float) else v) for k, v in asdict(lat).items()}
+    if use_disk:
+        arrays, origin = cached_arrays("lattice", key, lambda: _build_arrays(lat), shapes)
+    else:
+        arrays, origin = _build_arrays(lat), "built"
+    d = discrete_matrices(lat)
+    c = continuous_matrices(lat)
+    Ka, Kw = kernel_matrices(lat)
+    basis = LatticeBasis(
+        params=lat,
+        Ka=Ka,
+        Kw=Kw,
+        Ac=c["Ac"],
+        Cc=c["Cc"],
+        Ad=d["Ad"],
+        Bd=d["Bd"],
+        G=d["G"],
+        log_map=arrays["log_map"],
+        eigs=arrays["eigs"],
+        Lam=arrays["Lam"],
+        Psi=arrays["Psi"],
+        PhiT=arrays["PhiT"],
+        second_of_pair=arrays["second_of_pair"].astype(bool),
+        discrete_eigs=arrays["discrete_eigs"],
+        logm_error=float(arrays["logm_error"]),
+        origin=origin,
+    )
+    with _LOCK:
+        _MEMORY[lat] = basis
+    return basis
+
+
+def continuous_eigenvalues(basis: LatticeBasis, U: float = 1.0) -> np.ndarray:
+    """Eigenvalues of (U/dx) A_c^-1 B_c (Eq. 19); U = dx gives the per-element values of Fig. 4b."""
+    return basis.eigs * (U / basis.dx)
+
+
+__all__.append("continuous_eigenvalues")
