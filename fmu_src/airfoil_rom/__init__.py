@@ -1,1 +1,110 @@
-"""placeholder"""
+"""airfoil_rom: the reduced-order vortex-lattice aeroelastic model of Zhao & Hu (2004).
+
+A typical section in plunge and pitch with a combined freeplay + cubic pitch
+spring, coupled to a 2-D unsteady vortex lattice cast in continuous time and
+reduced to R aerodynamic eigenmodes with a static correction.
+
+Reference: Y.H. Zhao, H.Y. Hu, Aeroelastic analysis of a non-linear airfoil
+based on unsteady vortex lattice model, J. Sound Vib. 276 (2004) 491-510.
+
+Quick start::
+
+    import numpy as np, airfoil_rom as ar
+    UL = ar.flutter_speed().speed                   # ~6.286 (paper: 6.29)
+    sys = ar.aeroelastic_system(0.3 * UL)           # paper section, R = 20
+    y0 = ar.initial_state(sys, alpha0=np.radians(3))
+    res = ar.simulate(sys, y0, t_end=1000.0)
+    ar.response_summary(res.t, res.h, res.alpha, res.hdot, res.alphadot)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .aeroelastic import AeroelasticSystem, aeroelastic_system, downwash_matrices, load_vectors
+from .flutter import FlutterPoint, RootLocus, flutter_speed, root_locus
+from .integrator import (
+    ALPHA_LIMIT,
+    DEFAULT_STEP,
+    H_LIMIT,
+    DivergenceError,
+    IntegratorState,
+    PiecewiseIntegrator,
+    SimulationResult,
+    simulate,
+    simulate_solve_ivp,
+)
+from .lift_response import lift_errors, lift_transfer
+from .parameters import LatticeParams, ModelParams, PitchStiffness, RomParams, SectionParams
+from .reduction import AeroModel, full_aero_model, reduced_aero_model, static_correction
+from .response import dominant_frequency, local_extrema, response_summary
+from .structure import (
+    cubic_moment,
+    freeplay_moment,
+    linear_stiffness_matrix,
+    mass_matrix,
+    pitch_moment,
+)
+from .vortex_lattice import (
+    LatticeBasis,
+    continuous_eigenvalues,
+    export_basis,
+    lattice_basis,
+)
+
+__version__ = "0.1.0"
+
+
+def initial_state(system: AeroelasticSystem, h0=0.0, alpha0=0.0, hdot0=0.0, alphadot0=0.0):
+    """State vector with zero aerodynamic states and the given structural initial conditions."""
+    y = np.zeros(system.n)
+    y[system.i_h], y[system.i_alpha] = h0, alpha0
+    y[system.i_hdot], y[system.i_alphadot] = hdot0, alphadot0
+    if not np.all(np.isfinite(y)):
+        raise ValueError("initial conditions must be finite")
+    return y
+
+
+__all__ = [
+    "ALPHA_LIMIT",
+    "AeroModel",
+    "AeroelasticSystem",
+    "DEFAULT_STEP",
+    "DivergenceError",
+    "FlutterPoint",
+    "H_LIMIT",
+    "IntegratorState",
+    "LatticeBasis",
+    "LatticeParams",
+    "ModelParams",
+    "PiecewiseIntegrator",
+    "PitchStiffness",
+    "RomParams",
+    "RootLocus",
+    "SectionParams",
+    "SimulationResult",
+    "aeroelastic_system",
+    "continuous_eigenvalues",
+    "cubic_moment",
+    "dominant_frequency",
+    "downwash_matrices",
+    "export_basis",
+    "flutter_speed",
+    "freeplay_moment",
+    "full_aero_model",
+    "initial_state",
+    "lattice_basis",
+    "lift_errors",
+    "lift_transfer",
+    "linear_stiffness_matrix",
+    "load_vectors",
+    "local_extrema",
+    "mass_matrix",
+    "pitch_moment",
+    "reduced_aero_model",
+    "response_summary",
+    "root_locus",
+    "simulate",
+    "simulate_solve_ivp",
+    "static_correction",
+]

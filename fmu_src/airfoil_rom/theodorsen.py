@@ -86,6 +86,7 @@ JONES_B = (0.0455, 0.3)
 
 _EULER_GAMMA = 0.57721566490153286061
 _K_TINY = 1e-100  # below this C(k) is evaluated from its small-k expansion
+_K_LARGE = 1e4  # above this from the asymptotic series of K0, K1 (AMOS fails beyond ~1e9)
 
 TheodorsenSpec = str | Callable | complex | None
 
@@ -138,6 +139,26 @@ def _resolve_C(C: TheodorsenSpec) -> Callable[[np.ndarray], np.ndarray]:
 # --------------------------------------------------------------------------- C(k), Wagner
 
 
+def _C_large(k):
+    """C(k) for large k from the asymptotic series of K_nu(z), z = ik (A&S 9.7.2).
+
+    K_nu(z) e^z sqrt(2z/pi) ~ sum_n a_n(nu), a_n = a_{n-1} (4 nu^2 - (2n-1)^2) / (8 n z);
+    the common prefactor cancels in K1 / (K0 + K1). Eight terms give full double
+    precision for k > 1e4.
+    """
+    z = 1j * np.asarray(k, dtype=float)
+    s0 = np.ones_like(z)
+    s1 = np.ones_like(z)
+    t0 = np.ones_like(z)
+    t1 = np.ones_like(z)
+    for n in range(1, 9):
+        t0 = t0 * (0.0 - (2 * n - 1) ** 2) / (8 * n * z)
+        t1 = t1 * (4.0 - (2 * n - 1) ** 2) / (8 * n * z)
+        s0 = s0 + t0
+        s1 = s1 + t1
+    return s1 / (s0 + s1)
+
+
 def theodorsen_function(k):
     """Exact Theodorsen lift-deficiency function C(k) = F(k) + i G(k).
 
@@ -146,8 +167,9 @@ def theodorsen_function(k):
     motion e^{i omega t}. It is evaluated in the equivalent form
     C(k) = K1(ik) / (K0(ik) + K1(ik)) with the exponentially scaled modified
     Bessel functions ``scipy.special.kve`` (the scale factor e^{ik} cancels), so
-    that it stays finite for all k > 0; below k = 1e-100 the expansion
-    C = 1 - pi k/2 + i k (ln(k/2) + gamma) is used.
+    that it stays finite; below k = 1e-100 the expansion
+    C = 1 - pi k/2 + i k (ln(k/2) + gamma) is used and above k = 1e4 the
+    asymptotic (Hankel) series of K0 and K1, C = 1/2 - i/(8k) + ...
 
     Parameters
     ----------
@@ -165,10 +187,18 @@ def theodorsen_function(k):
         If any k is not finite or not positive.
     """
     k = _check_array("k", k, 0.0, None, lo_open=True)
-    kk = np.maximum(k, _K_TINY)
+    kk = np.clip(k, _K_TINY, _K_LARGE)
     z = 1j * kk
     k1 = kve(1, z)
     out = k1 / (kve(0, z) + k1)
+    large = k > _K_LARGE
+    if np.any(large):
+        kl = k[large] if k.ndim else k
+        asym = _C_large(kl)
+        if k.ndim:
+            out[large] = asym
+        else:
+            out = asym
     tiny = k < _K_TINY
     if np.any(tiny):
         kt = k[tiny] if k.ndim else k
@@ -616,14 +646,13 @@ def pk_eigenvalue(
 
 def _structural_guesses(sec: SectionParams) -> np.ndarray:
     """i omega of the in-vacuo modes with the apparent mass, ascending."""
-    lam = scipy.linalg.eigvals(linear_stiffness_matrix(sec), mass_matrix(sec) - aero_matrix_parts(
-        sec, 1.0)[0]).real
+    lam = scipy.linalg.eigvals(
+        linear_stiffness_matrix(sec), mass_matrix(sec) - aero_matrix_parts(sec, 1.0)[0]
+    ).real
     return 1j * np.sqrt(np.sort(lam))
 
 
-def pk_curves(
-    section: SectionParams | None = None, C: TheodorsenSpec = "exact", U=None
-) -> dict:
+def pk_curves(section: SectionParams | None = None, C: TheodorsenSpec = "exact", U=None) -> dict:
     """p-k root loci of the two modes over increasing speeds.
 
     Each mode starts at the lowest speed from its in-vacuo frequency (with
@@ -729,8 +758,9 @@ def pk_flutter(
         guess = pa + (pb - pa) * (u - Ua) / (Ub - Ua)
         return pk_eigenvalue(sec, u, guess, C)
 
-    UF = scipy.optimize.brentq(lambda u: p_at(u).real, Ua, Ub, xtol=1e-11,
-                               rtol=4 * np.finfo(float).eps)
+    UF = scipy.optimize.brentq(
+        lambda u: p_at(u).real, Ua, Ub, xtol=1e-11, rtol=4 * np.finfo(float).eps
+    )
     pF = p_at(UF)
     return {"speed": UF, "frequency": pF.imag, "k": pF.imag / UF, "mode": j, "curves": cur}
 

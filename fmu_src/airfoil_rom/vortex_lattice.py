@@ -29,11 +29,12 @@ import threading
 import warnings
 from dataclasses import asdict, dataclass
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
 
-from .cache import cached_arrays
+from .cache import cache_key, cached_arrays, load_entry, store_entry
 from .parameters import LatticeParams
 
 __all__ = [
@@ -283,8 +284,14 @@ def clear_memory_cache() -> None:
         _MEMORY.clear()
 
 
-def lattice_basis(lat: LatticeParams | None = None, use_disk: bool = True) -> LatticeBasis:
-    """The :class:`LatticeBasis` of ``lat``, from memory, disk, or built (a few seconds at M = 40)."""
+def lattice_basis(
+    lat: LatticeParams | None = None, use_disk: bool = True, search_dirs=()
+) -> LatticeBasis:
+    """The :class:`LatticeBasis` of ``lat``, from memory, disk, or built (about a second at M = 40).
+
+    ``search_dirs`` are read-only directories searched before the user cache
+    (the FMU ships the default lattice's basis in its resources this way).
+    """
     lat = LatticeParams() if lat is None else lat
     with _LOCK:
         hit = _MEMORY.get(lat)
@@ -301,8 +308,17 @@ def lattice_basis(lat: LatticeParams | None = None, use_disk: bool = True) -> La
         "discrete_eigs": (nw,),
         "logm_error": (),
     }
-    key = {k: (repr(v) if isinstance(v, float) else v) for k, v in asdict(lat).items()}
-    if use_disk:
+    key = lattice_cache_key(lat)
+    arrays = None
+    for d in search_dirs:
+        path = Path(d) / f"lattice-{cache_key({'kind': 'lattice', **key})}.npz"
+        arrays = load_entry(path, cache_key({"kind": "lattice", **key}), shapes)
+        if arrays is not None:
+            origin = "shipped"
+            break
+    if arrays is not None:
+        pass
+    elif use_disk:
         arrays, origin = cached_arrays("lattice", key, lambda: _build_arrays(lat), shapes)
     else:
         arrays, origin = _build_arrays(lat), "built"
@@ -339,3 +355,21 @@ def continuous_eigenvalues(basis: LatticeBasis, U: float = 1.0) -> np.ndarray:
 
 
 __all__.append("continuous_eigenvalues")
+
+
+def lattice_cache_key(lat: LatticeParams) -> dict:
+    return {k: (repr(v) if isinstance(v, float) else v) for k, v in asdict(lat).items()}
+
+
+def export_basis(lat: LatticeParams, directory) -> Path:
+    """Write the basis of ``lat`` into ``directory`` as a cache entry (for shipping in an FMU)."""
+    basis = lattice_basis(lat)
+    key = lattice_cache_key(lat)
+    ck = cache_key({"kind": "lattice", **key})
+    path = Path(directory) / f"lattice-{ck}.npz"
+    arrays = {name: np.asarray(getattr(basis, name)) for name in _ARRAY_FIELDS}
+    store_entry(path, ck, arrays)
+    return path
+
+
+__all__ += ["export_basis", "lattice_cache_key"]

@@ -1,0 +1,148 @@
+"""Linear flutter by root locus of the coupled state space (Section 6.1, Fig. 6).
+
+The eigenvalues of the linear system (alpha_s = eta_k = 0) are followed over a
+range of U with mode tracking (an optimal assignment between consecutive
+speeds), the first crossing of the imaginary axis is bracketed on the grid and
+then located by Brent's method on the largest real part, so the flutter speed
+is not read off the grid.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import brentq, linear_sum_assignment
+
+from .aeroelastic import aeroelastic_system
+from .parameters import LatticeParams, PitchStiffness, RomParams, SectionParams, check_range
+
+__all__ = ["RootLocus", "root_locus", "flutter_speed", "FlutterPoint"]
+
+
+def _linear_eigs(U, section, lattice, rom, full):
+    sysm = aeroelastic_system(U, section, PitchStiffness.linear(), lattice, rom, full=full)
+    lam, V = np.linalg.eig(sysm.A_lin)
+    n = sysm.n_aero
+    # participation of the structural displacements/velocities in each mode
+    w = np.abs(V[n:, :]) ** 2
+    part = w.sum(axis=0) / (np.abs(V) ** 2).sum(axis=0)
+    return lam, part
+
+
+@dataclass
+class RootLocus:
+    """Tracked eigenvalues of the linear system against U.
+
+    Attributes
+    ----------
+    U : (n_U,) speeds.
+    eigenvalues : (n_U, n) complex, column j follows one mode over U.
+    structural : (n,) bool, modes whose eigenvectors are mostly structural
+        (the plunge and pitch branches of Fig. 6), judged at the first speed.
+    """
+
+    U: np.ndarray
+    eigenvalues: np.ndarray
+    structural: np.ndarray
+
+    def branches(self) -> np.ndarray:
+        """Structural branches with Im >= 0: (n_U, k) complex."""
+        cols = [j for j in np.flatnonzero(self.structural) if self.eigenvalues[0, j].imag >= 0]
+        return self.eigenvalues[:, cols]
+
+    def save(self, path: str | Path) -> Path:
+        """Write the structural branches as CSV (U, then Re/Im/frequency/damping ratio per branch)."""
+        path = Path(path)
+        br = self.branches()
+        with path.open("w", newline="") as f:
+            wr = csv.writer(f)
+            head = ["U"]
+            for j in range(br.shape[1]):
+                head += [f"re_{j}", f"im_{j}", f"frequency_{j}", f"damping_ratio_{j}"]
+            wr.writerow(head)
+            for i, U in enumerate(self.U):
+                row = [repr(float(U))]
+                for lam in br[i]:
+                    row += [lam.real, lam.imag, abs(lam.imag), -lam.real / max(abs(lam), 1e-300)]
+                wr.writerow(row)
+        return path
+
+
+def root_locus(
+    U,
+    section: SectionParams | None = None,
+    lattice: LatticeParams | None = None,
+    rom: RomParams | None = None,
+    full: bool = False,
+) -> RootLocus:
+    """Eigenvalues of the linear aeroelastic system at each U, tracked by continuity."""
+    U = np.asarray(U, dtype=float)
+    if U.ndim != 1 or U.size < 1:
+        raise ValueError("U must be a non-empty 1-D array of speeds")
+    for u in U:
+        check_range("U", u, 0.0, None, lo_open=True)
+    lam0, part = _linear_eigs(U[0], section, lattice, rom, full)
+    out = np.empty((U.size, lam0.size), dtype=complex)
+    out[0] = lam0
+    for i in range(1, U.size):
+        lam, _ = _linear_eigs(U[i], section, lattice, rom, full)
+        cost = np.abs(out[i - 1][:, None] - lam[None, :])
+        r, c = linear_sum_assignment(cost)
+        out[i, r] = lam[c]
+    return RootLocus(U=U, eigenvalues=out, structural=part > 0.5)
+
+
+@dataclass
+class FlutterPoint:
+    """The first crossing of the imaginary axis: U_L and the frequency omega/omega_alpha."""
+
+    speed: float
+    frequency: float
+    bracket: tuple[float, float]
+
+    def to_dict(self) -> dict:
+        return {"speed": self.speed, "frequency": self.frequency}
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict())
+
+
+def flutter_speed(
+    section: SectionParams | None = None,
+    lattice: LatticeParams | None = None,
+    rom: RomParams | None = None,
+    full: bool = False,
+    U_min: float = 0.5,
+    U_max: float = 20.0,
+    n_grid: int = 40,
+    xtol: float = 1e-10,
+) -> FlutterPoint:
+    """Linear flutter speed: first U where the largest real part of an eigenvalue becomes positive.
+
+    The interval [U_min, U_max] is scanned on ``n_grid`` points to bracket the
+    first sign change of max Re(lambda), which is then refined by Brent's method
+    to ``xtol`` (absolute, in U). Raises RuntimeError if no crossing is found.
+    """
+    check_range("U_min", U_min, 0.0, None, lo_open=True)
+    check_range("U_max", U_max, U_min, None, lo_open=True)
+
+    def growth(U):
+        lam, _ = _linear_eigs(U, section, lattice, rom, full)
+        return float(lam.real.max())
+
+    grid = np.linspace(U_min, U_max, n_grid)
+    prev = growth(grid[0])
+    if prev > 0:
+        raise RuntimeError(f"the system is already unstable at U_min = {U_min:g}")
+    for lo, hi in zip(grid[:-1], grid[1:], strict=True):
+        g = growth(hi)
+        if g > 0:
+            UL = brentq(growth, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
+            lam, _ = _linear_eigs(UL, section, lattice, rom, full)
+            j = int(np.argmax(lam.real))
+            return FlutterPoint(speed=float(UL), frequency=float(abs(lam[j].imag)), bracket=(lo, hi))
+    raise RuntimeError(f"no flutter crossing found in U = [{U_min:g}, {U_max:g}]")
