@@ -19,18 +19,23 @@ from scipy.optimize import brentq, linear_sum_assignment
 
 from .aeroelastic import aeroelastic_system
 from .parameters import LatticeParams, PitchStiffness, RomParams, SectionParams, check_range
+from .structure import linear_stiffness_matrix, mass_matrix
 
 __all__ = ["RootLocus", "root_locus", "flutter_speed", "FlutterPoint"]
 
 
 def _linear_eigs(U, section, lattice, rom, full):
     sysm = aeroelastic_system(U, section, PitchStiffness.linear(), lattice, rom, full=full)
-    lam, V = np.linalg.eig(sysm.A_lin)
-    n = sysm.n_aero
-    # participation of the structural displacements/velocities in each mode
-    w = np.abs(V[n:, :]) ** 2
-    part = w.sum(axis=0) / (np.abs(V) ** 2).sum(axis=0)
-    return lam, part
+    return np.linalg.eigvals(sysm.A_lin)
+
+
+def _structural_columns(lam: np.ndarray, section: SectionParams | None) -> np.ndarray:
+    """Indices of the 4 eigenvalues closest to the in-vacuo structural ones (+-i omega_1,2)."""
+    sec = SectionParams() if section is None else section
+    w2 = np.linalg.eigvals(np.linalg.solve(mass_matrix(sec), linear_stiffness_matrix(sec))).real
+    targets = np.concatenate([1j * np.sqrt(w2), -1j * np.sqrt(w2)])
+    r, c = linear_sum_assignment(np.abs(targets[:, None] - lam[None, :]))
+    return c
 
 
 @dataclass
@@ -41,8 +46,9 @@ class RootLocus:
     ----------
     U : (n_U,) speeds.
     eigenvalues : (n_U, n) complex, column j follows one mode over U.
-    structural : (n,) bool, modes whose eigenvectors are mostly structural
-        (the plunge and pitch branches of Fig. 6), judged at the first speed.
+    structural : (n,) bool, the four modes (two pairs) closest at the first speed
+        to the in-vacuo plunge and pitch eigenvalues: the branches of Fig. 6
+        (start the locus at a low speed so the identification is unambiguous).
     """
 
     U: np.ndarray
@@ -85,15 +91,17 @@ def root_locus(
         raise ValueError("U must be a non-empty 1-D array of speeds")
     for u in U:
         check_range("U", u, 0.0, None, lo_open=True)
-    lam0, part = _linear_eigs(U[0], section, lattice, rom, full)
+    lam0 = _linear_eigs(U[0], section, lattice, rom, full)
     out = np.empty((U.size, lam0.size), dtype=complex)
     out[0] = lam0
     for i in range(1, U.size):
-        lam, _ = _linear_eigs(U[i], section, lattice, rom, full)
+        lam = _linear_eigs(U[i], section, lattice, rom, full)
         cost = np.abs(out[i - 1][:, None] - lam[None, :])
         r, c = linear_sum_assignment(cost)
         out[i, r] = lam[c]
-    return RootLocus(U=U, eigenvalues=out, structural=part > 0.5)
+    structural = np.zeros(lam0.size, dtype=bool)
+    structural[_structural_columns(lam0, section)] = True
+    return RootLocus(U=U, eigenvalues=out, structural=structural)
 
 
 @dataclass
@@ -131,8 +139,7 @@ def flutter_speed(
     check_range("U_max", U_max, U_min, None, lo_open=True)
 
     def growth(U):
-        lam, _ = _linear_eigs(U, section, lattice, rom, full)
-        return float(lam.real.max())
+        return float(_linear_eigs(U, section, lattice, rom, full).real.max())
 
     grid = np.linspace(U_min, U_max, n_grid)
     prev = growth(grid[0])
@@ -142,7 +149,7 @@ def flutter_speed(
         g = growth(hi)
         if g > 0:
             UL = brentq(growth, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
-            lam, _ = _linear_eigs(UL, section, lattice, rom, full)
+            lam = _linear_eigs(UL, section, lattice, rom, full)
             j = int(np.argmax(lam.real))
             return FlutterPoint(speed=float(UL), frequency=float(abs(lam[j].imag)), bracket=(lo, hi))
     raise RuntimeError(f"no flutter crossing found in U = [{U_min:g}, {U_max:g}]")

@@ -1,0 +1,28 @@
+"""Test configuration: a private lattice cache per test session unless one is given."""
+
+import os
+import tempfile
+
+import numpy as np
+import pytest
+
+if "AIRFOIL_ROM_CACHE" not in os.environ:
+    os.environ["AIRFOIL_ROM_CACHE"] = tempfile.mkdtemp(prefix="airfoil-rom-test-cache-")
+
+import airfoil_rom as ar  # noqa: E402
+
+#: Linear flutter speed of the paper's case from the R = 20 root locus (computed, not assumed).
+@pytest.fixture(scope="session")
+def U_L() -> float:
+    return ar.flutter_speed().speed
+
+
+@pytest.fixture(scope="session")
+def lco_system(U_L):
+    """The paper's non-linear case at U/U_L = 0.3 (alpha_s = 0.5 deg, eta_k = 3, R = 20)."""
+    return ar.aeroelastic_system(0.3 * U_L)
+
+
+@pytest.fixture(scope="session")
+def alpha0() -> float:
+    return float(np.radians(3.0))

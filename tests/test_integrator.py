@@ -1,0 +1,145 @@
+"""The non-smooth integrator: exactness, invariants, step-size convergence, the paper's LCO."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+import airfoil_rom as ar
+
+
+def _y0(system, alpha0=math.radians(3.0)):
+    return ar.initial_state(system, alpha0=alpha0)
+
+
+def _extremes(res, t_from):
+    s = ar.response_summary(res.t, res.h, res.alpha, res.hdot, res.alphadot, transient=t_from)
+    return np.array([s["alpha_min_deg"], s["alpha_max_deg"]]), s
+
+
+def test_linear_case_is_propagated_exactly(U_L):
+    s = ar.aeroelastic_system(0.8 * U_L, stiffness=ar.PitchStiffness.linear())
+    y0 = _y0(s)
+    res = ar.simulate(s, y0, 50.0, dt_out=0.5, h_max=0.1)
+    ref = np.array([sla.expm(s.A_lin * t) @ y0 for t in res.t])
+    err = np.abs(res.y - ref).max() / np.abs(ref).max()
+    assert err < 1e-11, err
+
+
+def test_zero_nonlinearity_is_exactly_the_linear_system(U_L):
+    s = ar.aeroelastic_system(0.5 * U_L, stiffness=ar.PitchStiffness(0.0, 0.0))
+    y = np.random.default_rng(1).normal(size=s.n)
+    assert np.allclose(s.derivative(y), s.A_lin @ y, rtol=0, atol=1e-14 * np.abs(s.A_lin @ y).max())
+    # and A_lin is the paper's A_bar^-1 B_bar with f_a = 1
+    assert np.allclose(s.A_lin, np.linalg.solve(s.A_bar, s.B_bar), rtol=1e-12, atol=1e-12)
+
+
+def test_zero_state_stays_zero(lco_system):
+    res = ar.simulate(lco_system, np.zeros(lco_system.n), 100.0, dt_out=1.0)
+    assert np.array_equal(res.y, np.zeros_like(res.y))
+
+
+def test_mirrored_initial_condition_gives_mirrored_response(lco_system):
+    y0 = _y0(lco_system)
+    a = ar.simulate(lco_system, y0, 300.0, dt_out=0.5)
+    b = ar.simulate(lco_system, -y0, 300.0, dt_out=0.5)
+    assert np.abs(a.y + b.y).max() <= 1e-14 * np.abs(a.y).max()
+
+
+def test_pure_freeplay_is_independent_of_step_size(U_L):
+    # piecewise linear: exact between events, so only the event location could depend on h
+    s = ar.aeroelastic_system(0.3 * U_L, stiffness=ar.PitchStiffness(math.radians(0.5), 0.0))
+    y0 = _y0(s)
+    r1 = ar.simulate(s, y0, 100.0, dt_out=0.5, h_max=0.1)
+    r2 = ar.simulate(s, y0, 100.0, dt_out=0.5, h_max=0.025)
+    assert r1.n_events == r2.n_events > 0
+    assert np.abs(r1.alpha - r2.alpha).max() < 1e-12
+
+
+def test_lco_extremes_converge_when_step_is_halved(lco_system):
+    y0 = _y0(lco_system)
+    e = [_extremes(ar.simulate(lco_system, y0, 1000.0, dt_out=0.1, h_max=h), 500.0)[0]
+         for h in (0.1, 0.05)]
+    diff = np.abs(e[0] - e[1]).max()
+    print(f"LCO pitch extremes h=0.1: {e[0]}, h=0.05: {e[1]}, difference {diff:.2e} deg")
+    assert diff < 1e-4
+
+
+def test_lco_agrees_with_solve_ivp_dop853(lco_system):
+    y0 = _y0(lco_system)
+    ours = ar.simulate(lco_system, y0, 300.0, dt_out=0.1)
+    ref = ar.simulate_solve_ivp(lco_system, y0, 300.0, dt_out=0.1, rtol=1e-10, atol=1e-12)
+    assert ours.n_events == ref.n_events
+    err = np.degrees(np.abs(ours.alpha - ref.alpha).max())
+    assert err < 1e-5, err
+
+
+def test_paper_lco_is_bounded_and_converged_in_modes(U_L, alpha0):
+    """Fig. 7: U/U_L = 0.3, alpha_s = 0.5 deg, eta_k = 3, alpha(0) = 3 deg; R = 20 vs 30."""
+    out = []
+    for R in (20, 30):
+        s = ar.aeroelastic_system(0.3 * U_L, rom=ar.RomParams(R))
+        res = ar.simulate(s, _y0(s, alpha0), 1000.0, dt_out=0.1)
+        ext, summ = _extremes(res, 500.0)
+        out.append(ext)
+        # a sustained oscillation beyond the freeplay band, far below any divergence
+        assert summ["alpha_max_deg"] > 0.5 and summ["alpha_min_deg"] < -0.5
+        assert max(abs(ext)) < 5.0
+        assert summ["n_alpha_maxima"] > 20
+    diff = np.abs(out[0] - out[1]).max()
+    print(f"R=20 extremes {out[0]}, R=30 {out[1]}, difference {diff:.2e} deg")
+    assert diff < 0.01
+
+
+def test_loads_are_consistent_with_equations_of_motion(lco_system):
+    s = lco_system
+    res = ar.simulate(s, _y0(s), 60.0, dt_out=0.5)
+    L = res.loads()
+    u = res.y[:, [s.i_h, s.i_alpha]]
+    udd = res.ydot[:, [s.i_hdot, s.i_alphadot]]
+    Mb = ar.mass_matrix(s.section)
+    Kh = ar.linear_stiffness_matrix(s.section, pitch=0.0)
+    f = ar.pitch_moment(u[:, 1], s.stiffness)
+    lhs = udd @ Mb.T + u @ Kh.T + np.column_stack([np.zeros_like(f), f])
+    rhs = np.column_stack([L["Qh"], L["Qa"]])
+    assert np.abs(lhs - rhs).max() < 1e-10 * np.abs(rhs).max()
+    # coefficient definitions: c_l = l/U^2, c_m = m/(2 U^2)
+    assert np.allclose(L["cl"], L["l"] / s.U**2) and np.allclose(L["cm"], L["m"] / (2 * s.U**2))
+
+
+def test_divergence_above_flutter_with_pure_freeplay_stops_with_error(U_L):
+    s = ar.aeroelastic_system(1.2 * U_L, stiffness=ar.PitchStiffness(math.radians(0.5), 0.0))
+    with pytest.raises(ar.DivergenceError, match="exceeds the bound"):
+        ar.simulate(s, _y0(s), 5000.0, dt_out=1.0)
+
+
+def test_snapshot_restore_continues_bit_for_bit(lco_system):
+    it = ar.PiecewiseIntegrator(lco_system, _y0(lco_system))
+    it.advance(37.3)
+    snap = it.snapshot()
+    it.advance(20.0)
+    y_a = it.y.copy()
+    it.restore(snap)
+    it.advance(20.0)
+    assert np.array_equal(it.y, y_a)
+
+
+def test_speed_change_mid_run_is_continuous(U_L):
+    s1 = ar.aeroelastic_system(0.3 * U_L)
+    s2 = ar.aeroelastic_system(0.35 * U_L)
+    it = ar.PiecewiseIntegrator(s1, _y0(s1))
+    it.advance(50.0)
+    y_before = it.y.copy()
+    it.set_system(s2)
+    assert np.allclose(it.y, y_before, rtol=0, atol=1e-14)
+    it.advance(10.0)
+    assert np.all(np.isfinite(it.y))
+
+
+def test_inputs_enter_as_generalised_forces(U_L):
+    s = ar.aeroelastic_system(0.5 * U_L, stiffness=ar.PitchStiffness.linear())
+    # a constant pitch moment gives the static deflection of the aeroelastic system
+    res = ar.simulate(s, np.zeros(s.n), 3000.0, dt_out=10.0, moment_ext=1e-3)
+    y_static = -np.linalg.solve(s.A_lin, s.B_in @ np.array([0.0, 1e-3]))
+    assert np.allclose(res.y[-1], y_static, rtol=1e-6, atol=1e-10)
