@@ -67,27 +67,32 @@ class DivergenceError(RuntimeError):
     """The motion left the model's range of validity (see ALPHA_LIMIT, H_LIMIT)."""
 
 
+_PHI3_TAYLOR = [1.0 / math.factorial(j + 3) for j in range(12)][::-1]
+
+
 def _phi_functions(x: np.ndarray):
-    """phi_0..phi_3 of complex x, elementwise, accurate near 0 (Taylor for |x| < 0.5)."""
+    """exp and phi_1..phi_3 of complex x, elementwise.
+
+    phi_3 is summed as a Taylor series where |x| < 0.2 (12 terms: truncation
+    below 1e-17) and from its closed form elsewhere (cancellation error below
+    ~3e-14 relative); phi_2, phi_1 and exp follow from phi_k = x phi_{k+1} + 1/k!,
+    which is stable for small x.
+    """
+    x = np.asarray(x, dtype=complex)
+    small = np.abs(x) < 0.2
     e = np.exp(x)
-    small = np.abs(x) < 0.5
     with np.errstate(divide="ignore", invalid="ignore"):
         p1 = (e - 1.0) / x
         p2 = (e - 1.0 - x) / x**2
         p3 = (e - 1.0 - x - 0.5 * x**2) / x**3
     if small.any():
         xs = x[small]
-        s1 = np.zeros_like(xs)
-        s2 = np.zeros_like(xs)
-        s3 = np.zeros_like(xs)
-        # phi_k(x) = sum_j x^j / (j + k)!
-        term = np.ones_like(xs)
-        for j in range(20):
-            s1 += term / math.factorial(j + 1)
-            s2 += term / math.factorial(j + 2)
-            s3 += term / math.factorial(j + 3)
-            term = term * xs
-        p1[small], p2[small], p3[small] = s1, s2, s3
+        t = np.full_like(xs, _PHI3_TAYLOR[0])
+        for c in _PHI3_TAYLOR[1:]:
+            t = t * xs + c
+        q2 = xs * t + 0.5
+        q1 = xs * q2 + 1.0
+        p3[small], p2[small], p1[small] = t, q2, q1
     return e, p1, p2, p3
 
 
@@ -119,6 +124,7 @@ class _Step:
     E2Qv: np.ndarray
     se: float
     te: float
+    forcing: dict = field(default_factory=dict)  # (region, inputs) -> (sc, tc, h phi1 c_hat)
 
 
 @dataclass
@@ -151,6 +157,7 @@ class PiecewiseIntegrator:
         self.force_ext = 0.0
         self.moment_ext = 0.0
         self.n_events = 0
+        self._y_cache = None
         self._set_system(system)
         y0 = np.asarray(y0, dtype=float)
         if y0.shape != (system.n,):
@@ -252,12 +259,17 @@ class PiecewiseIntegrator:
         sys = self.system
         self.region = self._region_of(y[sys.i_alpha], y[sys.i_alphadot])
         self.z = self._region_data(self.region).Vinv @ y.astype(complex)
+        self._proj_cache = None
 
     # -- public state -------------------------------------------------------
     @property
     def y(self) -> np.ndarray:
-        """Current real state."""
-        return (self._region_data(self.region).V @ self.z).real
+        """Current real state (a fresh array)."""
+        c = self._y_cache
+        if c is None or c[0] is not self.z:
+            c = (self.z, (self._region_data(self.region).V @ self.z).real)
+            self._y_cache = c
+        return c[1].copy()
 
     def set_inputs(self, force_ext: float = 0.0, moment_ext: float = 0.0) -> None:
         """External generalised forces, held constant until changed."""
@@ -285,6 +297,7 @@ class PiecewiseIntegrator:
 
     def restore(self, s: IntegratorState) -> None:
         self.t, self.region, self.z = s.t, s.region, s.z.copy()
+        self._proj_cache = None
         self.force_ext, self.moment_ext, self.n_events = s.force_ext, s.moment_ext, s.n_events
 
     # -- stepping -----------------------------------------------------------
@@ -294,26 +307,42 @@ class PiecewiseIntegrator:
         d = alpha - r * self.alpha_s if not self.single_region else alpha
         return self.eta * d * d * d
 
-    def _step(self, z: np.ndarray, r: int, st: _Step, c_hat: np.ndarray):
-        """One ETDRK4 step of region r; returns (z_new, alpha, alpha')."""
-        reg_is_linear = r == 0 or self.eta == 0.0
-        if reg_is_linear:
-            zn = st.E * z + st.hphi1 * c_hat
-        else:
-            pr = st.proj @ z
-            p1, p2 = pr[2].real, pr[3].real
-            alpha0 = pr[0].real
+    def _forcing(self, st: _Step, r: int, c_hat: np.ndarray):
+        key = (r, self.force_ext, self.moment_ext)
+        f = st.forcing.get(key)
+        if f is None:
             ca = st.proj[0]
-            sc = float((ca @ (st.Qv * c_hat)).real)
-            tc = float((ca @ (st.E2Qv * c_hat)).real)
+            f = (
+                float((ca @ (st.Qv * c_hat)).real),
+                float((ca @ (st.E2Qv * c_hat)).real),
+                st.hphi1 * c_hat,
+            )
+            if len(st.forcing) > 8:
+                st.forcing.clear()
+            st.forcing[key] = f
+        return f
+
+    def _step(self, z: np.ndarray, r: int, st: _Step, c_hat: np.ndarray, pr=None):
+        """One ETDRK4 step of region r from z.
+
+        ``pr`` are the projections ``st.proj @ z`` (alpha, alpha', alpha of E z,
+        alpha of E2 z) if known. Returns (z_new, projections of z_new).
+        """
+        sc, tc, hc = self._forcing(st, r, c_hat)
+        if r == 0 or self.eta == 0.0:
+            zn = st.E * z + hc
+        else:
+            if pr is None:
+                pr = (st.proj @ z).real.tolist()
+            alpha0, _, p1, p2 = pr
             g = self._g
+            se = st.se
             gz = g(alpha0, r)
-            ga = g(p2 + st.se * gz + sc, r)
-            gb = g(p2 + st.se * ga + sc, r)
-            gc = g(p1 + st.te * gz + tc + st.se * (2.0 * gb - gz) + sc, r)
-            zn = st.E * z + st.W @ np.array([gz, ga + gb, gc]) + st.hphi1 * c_hat
-        out = st.proj[:2] @ zn
-        return zn, out[0].real, out[1].real
+            ga = g(p2 + se * gz + sc, r)
+            gb = g(p2 + se * ga + sc, r)
+            gc = g(p1 + st.te * gz + tc + se * (2.0 * gb - gz) + sc, r)
+            zn = st.E * z + st.W @ np.array([gz, ga + gb, gc]) + hc
+        return zn, (st.proj @ zn).real.tolist()
 
     def _boundaries(self, r: int):
         """(boundary, sigma) pairs: inside region r means sigma (alpha - b) >= 0."""
@@ -326,7 +355,8 @@ class PiecewiseIntegrator:
 
     def _substep(self, z, r, h, c_hat):
         st = self._coefficients(self._region_data(r), h, store=False)
-        return self._step(z, r, st, c_hat)
+        zn, pr = self._step(z, r, st, c_hat)
+        return zn, pr[0], pr[1]
 
     def _locate(self, z, r, h, b, sigma, lo, hi, guess, c_hat):
         """Root of sigma (alpha(theta h) - b) in [lo, hi] with S(lo) > 0 >= S(hi)."""
@@ -364,9 +394,13 @@ class PiecewiseIntegrator:
             c_hat = self._const_hat(r)
             st = self._coefficients(reg, remaining, store=remaining == h)
             z0 = self.z
-            out0 = st.proj[:2] @ z0
-            a0, ad0 = out0[0].real, out0[1].real
-            zn, a1, ad1 = self._step(z0, r, st, c_hat)
+            pc = self._proj_cache
+            pr0 = pc[1] if pc is not None and pc[0] is st and pc[2] == r else None
+            if pr0 is None:
+                pr0 = (st.proj @ z0).real.tolist()
+            a0, ad0 = pr0[0], pr0[1]
+            zn, pr1 = self._step(z0, r, st, c_hat, pr0)
+            a1, ad1 = pr1[0], pr1[1]
             hit = None
             for b, sigma in self._boundaries(r):
                 S1 = sigma * (a1 - b)
@@ -400,6 +434,7 @@ class PiecewiseIntegrator:
                     hit = cand
             if hit is None:
                 self.z = zn
+                self._proj_cache = (st, pr1, r)
                 self._check_bounds(a1)
                 return
             events += 1
@@ -418,6 +453,7 @@ class PiecewiseIntegrator:
             new_r = (1 if b > 0 else -1) if r == 0 else 0
             self.region = new_r
             self.z = self._region_data(new_r).Vinv @ y.astype(complex)
+            self._proj_cache = None
             remaining = remaining * (1.0 - theta)
             just_switched = True
             if remaining <= 1e-14 * h:
@@ -442,10 +478,10 @@ class PiecewiseIntegrator:
         for i in range(n):
             self._advance_step(h)
             self.t = t0 + (i + 1) * h
-        y = self.y
-        if abs(y[self.system.i_h]) > H_LIMIT or not np.all(np.isfinite(y)):
+        hb = self.y[self.system.i_h]
+        if not abs(hb) <= H_LIMIT:
             raise DivergenceError(
-                f"divergent motion at tau = {self.t:.6g}: |h| = {abs(y[self.system.i_h]):.4g} "
+                f"divergent motion at tau = {self.t:.6g}: |h| = {abs(hb):.4g} "
                 f"exceeds the bound {H_LIMIT:g} (U = {self.system.U:g})"
             )
 
