@@ -63,9 +63,11 @@ def main(argv=None) -> int:
     t_disk, b = _median_time(disk, max(rep, 3))
     assert b.origin == "disk"
     t_mem, _ = _median_time(lambda: ar.lattice_basis(lat), 20)
-    rows += [("lattice basis, cold (logm + eig, M=40, 200 wake)", t_cold, ""),
-             ("lattice basis, disk cache", t_disk, f"{t_cold / t_disk:.0f}x faster than cold"),
-             ("lattice basis, memory cache", t_mem, "")]
+    rows += [
+        ("lattice basis, cold (logm + eig, M=40, 200 wake)", t_cold, ""),
+        ("lattice basis, disk cache", t_disk, f"{t_cold / t_disk:.0f}x faster than cold"),
+        ("lattice basis, memory cache", t_mem, ""),
+    ]
 
     UL = ar.flutter_speed().speed
     ar.aeroelastic_system(0.3 * UL)  # warm the ROM cache
@@ -88,8 +90,13 @@ def main(argv=None) -> int:
         t_lib, r_lib = _median_time(lambda h=h: ar.simulate(system, y0, tau, dt_out=0.1, h_max=h), rep)
         d = np.abs(ext(r_lib) - e_ivp).max()
         results[h] = (t_lib, d)
-        rows.append((f"airfoil_rom integrator h={h}, tau 0-{tau:g}", t_lib,
-                     f"{t_ivp / t_lib:.1f}x faster, |d alpha_ext| = {d:.1e} deg"))
+        rows.append(
+            (
+                f"airfoil_rom integrator h={h}, tau 0-{tau:g}",
+                t_lib,
+                f"{t_ivp / t_lib:.1f}x faster, |d alpha_ext| = {d:.1e} deg",
+            )
+        )
 
     w = max(len(r[0]) for r in rows)
     print(f"airfoil_rom benchmarks (python {sys.version.split()[0]}, {os.cpu_count()} cores)")
@@ -98,8 +105,10 @@ def main(argv=None) -> int:
         print(f"{name:<{w}}  {t * 1e3:8.2f}ms  {note}")
     t_lib, d = results[0.1]
     ok = t_ivp / t_lib >= 10 and d <= 1e-3
-    print(f"\ntarget: integrator >= 10x faster than solve_ivp at <= 1e-3 deg: "
-          f"{t_ivp / t_lib:.1f}x at {d:.1e} deg -> {'met' if ok else 'NOT met'}")
+    print(
+        f"\ntarget: integrator >= 10x faster than solve_ivp at <= 1e-3 deg: "
+        f"{t_ivp / t_lib:.1f}x at {d:.1e} deg -> {'met' if ok else 'NOT met'}"
+    )
     if args.json:
         with open(args.json, "w") as f:
             json.dump({name: {"seconds": t, "note": note} for name, t, note in rows}, f, indent=1)

@@ -11,6 +11,7 @@ if "AIRFOIL_ROM_CACHE" not in os.environ:
 
 import airfoil_rom as ar  # noqa: E402
 
+
 #: Linear flutter speed of the paper's case from the R = 20 root locus (computed, not assumed).
 @pytest.fixture(scope="session")
 def U_L() -> float:

@@ -8,8 +8,10 @@ import scipy.linalg as sla
 
 import airfoil_rom as ar
 
+ALPHA0 = math.radians(3.0)
 
-def _y0(system, alpha0=math.radians(3.0)):
+
+def _y0(system, alpha0=ALPHA0):
     return ar.initial_state(system, alpha0=alpha0)
 
 
@@ -59,8 +61,7 @@ def test_pure_freeplay_is_independent_of_step_size(U_L):
 
 def test_lco_extremes_converge_when_step_is_halved(lco_system):
     y0 = _y0(lco_system)
-    e = [_extremes(ar.simulate(lco_system, y0, 1000.0, dt_out=0.1, h_max=h), 500.0)[0]
-         for h in (0.1, 0.05)]
+    e = [_extremes(ar.simulate(lco_system, y0, 1000.0, dt_out=0.1, h_max=h), 500.0)[0] for h in (0.1, 0.05)]
     diff = np.abs(e[0] - e[1]).max()
     print(f"LCO pitch extremes h=0.1: {e[0]}, h=0.05: {e[1]}, difference {diff:.2e} deg")
     assert diff < 1e-4

@@ -24,8 +24,10 @@ def _ref(k, motion):
 def test_rom_lift_matches_theodorsen(k, motion):
     C = ar.lift_transfer(k, motion, -0.5, "rom")
     e = ar.lift_errors(C, _ref(k, motion))
-    print(f"ROM R=20 {motion} k={k}: amplitude {100 * e['amplitude_error']:+.2f} %, "
-          f"phase {e['phase_error_deg']:+.2f} deg")
+    print(
+        f"ROM R=20 {motion} k={k}: amplitude {100 * e['amplitude_error']:+.2f} %, "
+        f"phase {e['phase_error_deg']:+.2f} deg"
+    )
     assert abs(e["amplitude_error"]) < 0.05, e
     assert abs(e["phase_error_deg"]) < 5.0, e
 
@@ -34,8 +36,10 @@ def test_rom_lift_matches_theodorsen(k, motion):
 def test_discrete_lift_matches_theodorsen(k, motion):
     C = ar.lift_transfer(k, motion, -0.5, "discrete")
     e = ar.lift_errors(C, _ref(k, motion))
-    print(f"discrete {motion} k={k}: amplitude {100 * e['amplitude_error']:+.2f} %, "
-          f"phase {e['phase_error_deg']:+.2f} deg")
+    print(
+        f"discrete {motion} k={k}: amplitude {100 * e['amplitude_error']:+.2f} %, "
+        f"phase {e['phase_error_deg']:+.2f} deg"
+    )
     assert abs(e["amplitude_error"]) < 0.02, e
     assert abs(e["phase_error_deg"]) < 1.0, e
 

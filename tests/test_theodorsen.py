@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 import scipy.integrate
+from scipy.special import hankel2
+
 from airfoil_rom.parameters import SectionParams
 from airfoil_rom.structure import linear_stiffness_matrix, mass_matrix
 from airfoil_rom.theodorsen import (
@@ -24,7 +26,6 @@ from airfoil_rom.theodorsen import (
     vg_flutter,
     wagner_function,
 )
-from scipy.special import hankel2
 
 PAPER = SectionParams()  # mu=100, a=-0.5, x_alpha=0.25, r_alpha=0.5, omega_ratio=0.2
 

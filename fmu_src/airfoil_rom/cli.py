@@ -164,8 +164,17 @@ def _cmd_simulate(args) -> dict:
             w = csv.writer(f)
             w.writerow(["tau", "h", "alpha", "hdot", "alphadot", "cl", "cm"])
             for i in range(res.t.size):
-                w.writerow([res.t[i], res.h[i], res.alpha[i], res.hdot[i], res.alphadot[i],
-                            loads["cl"][i], loads["cm"][i]])
+                w.writerow(
+                    [
+                        res.t[i],
+                        res.h[i],
+                        res.alpha[i],
+                        res.hdot[i],
+                        res.alphadot[i],
+                        loads["cl"][i],
+                        loads["cm"][i],
+                    ]
+                )
         out["csv"] = args.csv
     return out
 
@@ -190,8 +199,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(li)
     li.add_argument("--motion", choices=("plunge", "pitch"), default="plunge")
     li.add_argument("--k", type=float, default=0.5, help="reduced frequency omega b / U_inf")
-    li.add_argument("--with-static-correction", action="store_true",
-                    help="include the static correction in the ROM (Section 5 neglects it)")
+    li.add_argument(
+        "--with-static-correction",
+        action="store_true",
+        help="include the static correction in the ROM (Section 5 neglects it)",
+    )
     li.set_defaults(run=_cmd_lift)
 
     e = sub.add_parser("eigenvalues", help="discrete and continuous aerodynamic eigenvalues (Fig. 4)")
@@ -216,7 +228,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _print_human(cmd: str, out: dict) -> None:
     if cmd == "flutter":
-        print(f"ROM root locus : U_L = {out['rom']['speed']:.6f}, omega/omega_a = {out['rom']['frequency']:.6f}")
+        print(
+            f"ROM root locus : U_L = {out['rom']['speed']:.6f}, omega/omega_a = {out['rom']['frequency']:.6f}"
+        )
         for key, name in (("vg", "V-g exact C(k)"), ("pk", "p-k exact C(k)"), ("vg_jones", "V-g Jones")):
             print(f"{name:15s}: U_F = {out[key]['speed']:.6f}, omega/omega_a = {out[key]['frequency']:.6f}")
         print(f"lattice: {out['lattice']}")

@@ -640,8 +640,10 @@ def simulate_solve_ivp(
     events = []
     if st.alpha_s > 0:
         for b in (st.alpha_s, -st.alpha_s):
+
             def ev(t, y, b=b):
                 return y[ia] - b
+
             ev.terminal = True
             events.append(ev)
     Y = np.empty((n_out + 1, system.n))
@@ -651,8 +653,9 @@ def simulate_solve_ivp(
     n_events = 0
     while t < t_end * (1 - 1e-15):
         # events that start at the boundary are skipped by nudging the start past them
-        sol = solve_ivp(rhs, (t, t_end), y, method=method, rtol=rtol, atol=atol,
-                        dense_output=True, events=events or None)
+        sol = solve_ivp(
+            rhs, (t, t_end), y, method=method, rtol=rtol, atol=atol, dense_output=True, events=events or None
+        )
         t_stop = sol.t[-1]
         while filled <= n_out and t_grid[filled] <= t_stop:
             Y[filled] = sol.sol(t_grid[filled])

@@ -686,9 +686,7 @@ def pk_curves(section: SectionParams | None = None, C: TheodorsenSpec = "exact",
             elif i == 1:
                 guess = P[0, j]
             else:
-                guess = P[i - 1, j] + (P[i - 1, j] - P[i - 2, j]) * (u - U[i - 1]) / (
-                    U[i - 1] - U[i - 2]
-                )
+                guess = P[i - 1, j] + (P[i - 1, j] - P[i - 2, j]) * (u - U[i - 1]) / (U[i - 1] - U[i - 2])
             P[i, j] = pk_eigenvalue(sec, u, guess, C)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = -P.real / np.abs(P)
@@ -758,9 +756,7 @@ def pk_flutter(
         guess = pa + (pb - pa) * (u - Ua) / (Ub - Ua)
         return pk_eigenvalue(sec, u, guess, C)
 
-    UF = scipy.optimize.brentq(
-        lambda u: p_at(u).real, Ua, Ub, xtol=1e-11, rtol=4 * np.finfo(float).eps
-    )
+    UF = scipy.optimize.brentq(lambda u: p_at(u).real, Ua, Ub, xtol=1e-11, rtol=4 * np.finfo(float).eps)
     pF = p_at(UF)
     return {"speed": UF, "frequency": pF.imag, "k": pF.imag / UF, "mode": j, "curves": cur}
 

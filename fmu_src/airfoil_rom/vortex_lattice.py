@@ -284,9 +284,7 @@ def clear_memory_cache() -> None:
         _MEMORY.clear()
 
 
-def lattice_basis(
-    lat: LatticeParams | None = None, use_disk: bool = True, search_dirs=()
-) -> LatticeBasis:
+def lattice_basis(lat: LatticeParams | None = None, use_disk: bool = True, search_dirs=()) -> LatticeBasis:
     """The :class:`LatticeBasis` of ``lat``, from memory, disk, or built (about a second at M = 40).
 
     ``search_dirs`` are read-only directories searched before the user cache

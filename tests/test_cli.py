@@ -1,0 +1,63 @@
+"""The CLI contract: command names, options and JSON keys (issue 2)."""
+
+import json
+
+import pytest
+
+from airfoil_rom.cli import main
+
+
+def _run(capsys, *argv):
+    assert main(list(argv)) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_flutter_json(capsys):
+    out = _run(capsys, "flutter", "--json")
+    assert set(out) >= {"rom", "vg", "pk", "vg_jones", "lattice"}
+    assert abs(out["rom"]["speed"] / 6.29 - 1) < 3e-3
+    assert abs(out["vg"]["speed"] - out["pk"]["speed"]) < 1e-4 * out["vg"]["speed"]
+    assert abs(out["vg_jones"]["speed"] - 6.2851) < 1e-3
+    assert out["lattice"]["n_wake"] == 200
+
+
+@pytest.mark.parametrize("motion", ["plunge", "pitch"])
+def test_lift_json(capsys, motion):
+    out = _run(capsys, "lift", "--motion", motion, "--k", "0.5", "--json")
+    for key in ("rom", "discrete", "theodorsen"):
+        assert set(out[key]) >= {"amplitude", "phase_deg"}
+    assert abs(out["rom"]["amplitude"] / out["theodorsen"]["amplitude"] - 1) < 0.05
+
+
+def test_eigenvalues_json(capsys):
+    out = _run(capsys, "eigenvalues", "--json")
+    assert len(out["discrete"]) == 200 and len(out["continuous"]) == 200
+    assert max(re for re, _ in out["continuous"]) < 0
+
+
+def test_simulate_json_and_csv(capsys, tmp_path):
+    csv = tmp_path / "run.csv"
+    out = _run(
+        capsys,
+        "simulate",
+        "--speed-ratio",
+        "0.3",
+        "--alpha0-deg",
+        "3",
+        "--tau-end",
+        "400",
+        "--json",
+        "--csv",
+        str(csv),
+    )
+    assert set(out) >= {"alpha_min_deg", "alpha_max_deg", "h_min", "h_max", "dominant_frequency"}
+    assert out["alpha_max_deg"] > 0.5 and out["tau_from"] == pytest.approx(200.0)
+    lines = csv.read_text().splitlines()
+    assert lines[0].startswith("tau,h,alpha") and len(lines) == 4002
+
+
+def test_bad_option_reports_parameter(capsys):
+    assert main(["simulate", "--modes", "3", "--json"]) == 2
+    assert "n_modes = 3" in capsys.readouterr().err
+    assert main(["flutter", "--relaxation", "1.0"]) == 2
+    assert "relaxation" in capsys.readouterr().err
