@@ -33,6 +33,20 @@ that the U A_c32 u' term of the paper's A_bar is moved to the u' column of
 B_bar (the same equation, since the middle block of y' is u'); the
 first block of B_bar is (U/dx) Lam_R (the printed bar is OCR damage).
 
+Gust input (long-wavelength form): a vertical gust g = w_g / U_inf, positive up,
+uniform over the chord, adds U g to every collocation downwash (an upward gust
+acts like the section moving down). Because the aerodynamic states are driven
+by dW/dtau, the gust enters as A_bar y' = B_bar y + b_g g + d_g g' - H: a
+derivative of the input. It is removed by the change of state variable
+y = y_hat + T_g g with T_g = A_bar^-1 d_g, which gives
+y_hat' = A0 y_hat + e f(alpha) + B_in F + B_ghat g with no input derivative.
+T_g has no h or alpha component (the kinematic rows of A_bar carry no input),
+so a gust step leaves h and alpha continuous; it changes q and the rates
+h', alpha' at once - the velocity jump of the sharp-edged gust's impulsive
+(apparent-mass) load, which is the one part of the response this form does not
+resolve in time. As for the motion, the second derivative of the gust from the
+static correction is dropped.
+
 Loads (Eq. 30): lift L = rho omega_a^2 b^3 l and moment about the elastic axis
 (nose up) M_ea = rho omega_a^2 b^4 m with l = U F1 Gamma_a + F2 Gamma_a',
 m = U G1 Gamma_a + G2 Gamma_a' (Eq. 32 without the prefactor), so
@@ -95,6 +109,10 @@ class AeroelasticSystem:
     section, stiffness, aero : the model parts.
     A_bar, B_bar : Eq. (35) with the linear pitch spring in B_bar (f_a = 1).
     A0, e, B_in : see above.
+    B_g : (n,) forcing of the physical state by the gust, y' = ... + B_g g (for g' = 0).
+    T_g : (n,) state offset of the gust, y = y_hat + T_g g.
+    B_ghat : (n,) gust forcing of y_hat, A0 T_g + B_g.
+    Ga_g : (M,) bound circulation per unit gust, Gamma_a = ... + Ga_g g.
     """
 
     U: float
@@ -106,6 +124,10 @@ class AeroelasticSystem:
     A0: np.ndarray
     e: np.ndarray
     B_in: np.ndarray
+    B_g: np.ndarray
+    T_g: np.ndarray
+    B_ghat: np.ndarray
+    Ga_g: np.ndarray
     # loads: Gamma_a = Ga_y @ y + Ga_yd @ y',  Gamma_a' = Gd_y @ y + Gd_yd @ y'
     Ga_y: np.ndarray
     Ga_yd: np.ndarray
@@ -151,25 +173,28 @@ class AeroelasticSystem:
         """Eigenvalues of the linear system (d/dtau)."""
         return np.linalg.eigvals(self.A_lin)
 
-    def derivative(self, y: np.ndarray, force_ext: float = 0.0, moment_ext: float = 0.0) -> np.ndarray:
-        """y' of the non-linear system."""
+    def derivative(
+        self, y: np.ndarray, force_ext: float = 0.0, moment_ext: float = 0.0, gust: float = 0.0
+    ) -> np.ndarray:
+        """y' of the non-linear system (physical state, gust held constant)."""
         f = float(pitch_moment(y[self.i_alpha], self.stiffness))
-        return self.A0 @ y + self.e * f + self.B_in @ np.array([force_ext, moment_ext])
+        return self.A0 @ y + self.e * f + self.B_in @ np.array([force_ext, moment_ext]) + self.B_g * gust
 
     def circulation(self, y: np.ndarray, ydot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Bound circulation Gamma_a and its tau-derivative from the state and its derivative."""
         return self.Ga_y @ y + self.Ga_yd @ ydot, self.Gd_y @ y + self.Gd_yd @ ydot
 
-    def loads(self, y: np.ndarray, ydot: np.ndarray) -> dict[str, np.ndarray]:
+    def loads(self, y: np.ndarray, ydot: np.ndarray, gust=0.0) -> dict[str, np.ndarray]:
         """Lift and moment (Eq. 30) for states y (..., n) and their derivatives.
 
         Returns ``l``, ``m`` (Eq. 30 divided by rho omega_a^2 b^3, b^4), ``cl``
         = l/U^2, ``cm`` = m/(2U^2) about the elastic axis (nose up) and the
         generalised forces ``Qh`` = -l/(pi mu r^2), ``Qa`` = m/(pi mu r^2) of Eq. (6).
+        ``gust`` (scalar or per sample) is the gust g = w_g/U_inf, held constant.
         """
         y = np.asarray(y, dtype=float)
         ydot = np.asarray(ydot, dtype=float)
-        Ga = y @ self.Ga_y.T + ydot @ self.Ga_yd.T
+        Ga = y @ self.Ga_y.T + ydot @ self.Ga_yd.T + np.multiply.outer(np.asarray(gust, float), self.Ga_g)
         Gd = y @ self.Gd_y.T + ydot @ self.Gd_yd.T
         U = self.U
         l = U * Ga @ self.F1 + Gd @ self.F2
@@ -237,6 +262,18 @@ def aeroelastic_system(
     e = -A_inv[:, n + 3]
     B_in = A_inv[:, n + 2 : n + 4]
 
+    # uniform gust: W += U g 1_M; b_g multiplies g, d_g multiplies g'
+    ones = np.ones(M)
+    b_g = np.zeros(n + 4)
+    d_g = np.zeros(n + 4)
+    d_g[q] = U * aero.Bq @ ones
+    b_g[v] = U**2 * Q1 @ P @ ones
+    d_g[v] = U * (Q2 @ P @ ones) - U * dx * Q1 @ PKwKs @ ones
+    T_g = A_inv @ d_g
+    B_g = A_inv @ b_g
+    B_ghat = A0 @ T_g + B_g
+    Ga_g = U * P @ ones
+
     # Gamma_a = P (E1 u' + U E2 u) - P Kw (Psi q + (dx/U) KsCc (E1 u'' + U E2 u'))
     Ga_y = np.zeros((M, n + 4))
     Ga_yd = np.zeros((M, n + 4))
@@ -261,6 +298,10 @@ def aeroelastic_system(
         A0=A0,
         e=e,
         B_in=B_in,
+        B_g=B_g,
+        T_g=T_g,
+        B_ghat=B_ghat,
+        Ga_g=Ga_g,
         Ga_y=Ga_y,
         Ga_yd=Ga_yd,
         Gd_y=Gd_y,

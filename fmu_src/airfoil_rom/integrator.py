@@ -2,7 +2,7 @@
 
 The system (see :mod:`airfoil_rom.aeroelastic`) is
 
-    y' = A0 y + e f(alpha) + B_in F_ext,
+    y' = A0 y + e f(alpha) + B_in F_ext (+ the gust input, see below),
 
 with f of Eq. (1) piecewise smooth: in the freeplay band (region 0) f = 0, and
 above/below it (region +-1) f = d + eta_k d^3 with d = alpha -+ alpha_s. In each
@@ -21,6 +21,11 @@ eta_k d^3 (one scalar through the column e) is integrated numerically:
   split there and continues with the other region's dynamics. Grazing
   crossings inside one step (out and back in) are caught from the
   interpolant's interior extremum.
+
+The gust input g enters through the change of variable y = y_hat + T_g g of
+:mod:`airfoil_rom.aeroelastic`: the integrator advances y_hat, which has no
+input derivative, and reports y. Inputs are held constant over each call of
+:meth:`PiecewiseIntegrator.advance` (zero-order hold).
 
 Each step costs two small complex mat-vec products and a few scalar
 operations; the stage values of alpha needed by ETDRK4 are obtained from
@@ -104,7 +109,7 @@ class _Region:
     V: np.ndarray
     Vinv: np.ndarray
     e_t: np.ndarray  # V^-1 e
-    Bin_t: np.ndarray  # V^-1 B_in
+    Bin_t: np.ndarray  # V^-1 [B_in, B_ghat]
     const_t: np.ndarray  # V^-1 (constant forcing of the region, per unit alpha_s)
     c_a: np.ndarray  # row of V giving alpha
     c_ad: np.ndarray  # row of V giving alpha'
@@ -137,6 +142,7 @@ class IntegratorState:
     force_ext: float
     moment_ext: float
     n_events: int
+    gust: float = 0.0
 
 
 class PiecewiseIntegrator:
@@ -156,6 +162,7 @@ class PiecewiseIntegrator:
         self.t = float(t0)
         self.force_ext = 0.0
         self.moment_ext = 0.0
+        self.gust = 0.0
         self.n_events = 0
         self._y_cache = None
         self._set_system(system)
@@ -191,7 +198,7 @@ class PiecewiseIntegrator:
                 V=V,
                 Vinv=Vinv,
                 e_t=Vinv @ system.e,
-                Bin_t=Vinv @ system.B_in,
+                Bin_t=Vinv @ np.column_stack([system.B_in, system.B_ghat]),
                 const_t=-(Vinv @ system.e),  # region +1: constant -alpha_s e
                 c_a=V[ia].copy(),
                 c_ad=V[iad].copy(),
@@ -204,11 +211,11 @@ class PiecewiseIntegrator:
 
     def _const_hat(self, r: int) -> np.ndarray:
         """V^-1 times the constant forcing of region r (freeplay offset and inputs)."""
-        key = (r, self.force_ext, self.moment_ext)
+        key = (r, self.force_ext, self.moment_ext, self.gust)
         c = self._chat.get(key)
         if c is None:
             reg = self._region_data(r)
-            c = reg.Bin_t @ np.array([self.force_ext, self.moment_ext])
+            c = reg.Bin_t @ np.array([self.force_ext, self.moment_ext, self.gust])
             if r != 0 and not self.single_region:
                 c = c + r * self.alpha_s * reg.const_t
             if len(self._chat) > 16:
@@ -256,28 +263,43 @@ class PiecewiseIntegrator:
         return 0
 
     def _load_state(self, y: np.ndarray) -> None:
+        """Set the physical state y (the gust offset is removed: y_hat = y - T_g g)."""
         sys = self.system
-        self.region = self._region_of(y[sys.i_alpha], y[sys.i_alphadot])
-        self.z = self._region_data(self.region).Vinv @ y.astype(complex)
+        y_hat = y - sys.T_g * self.gust if self.gust else y
+        self.region = self._region_of(y_hat[sys.i_alpha], y_hat[sys.i_alphadot])
+        self.z = self._region_data(self.region).Vinv @ y_hat.astype(complex)
         self._proj_cache = None
 
     # -- public state -------------------------------------------------------
     @property
-    def y(self) -> np.ndarray:
-        """Current real state (a fresh array)."""
+    def y_hat(self) -> np.ndarray:
+        """Current integrated state y_hat = y - T_g g (a fresh array)."""
         c = self._y_cache
         if c is None or c[0] is not self.z:
             c = (self.z, (self._region_data(self.region).V @ self.z).real)
             self._y_cache = c
         return c[1].copy()
 
-    def set_inputs(self, force_ext: float = 0.0, moment_ext: float = 0.0) -> None:
-        """External generalised forces, held constant until changed."""
+    @property
+    def y(self) -> np.ndarray:
+        """Current physical state (a fresh array)."""
+        y = self.y_hat
+        if self.gust:
+            y += self.system.T_g * self.gust
+        return y
+
+    def set_inputs(self, force_ext: float = 0.0, moment_ext: float = 0.0, gust: float = 0.0) -> None:
+        """External generalised forces and the gust g = w_g/U_inf, held constant until changed.
+
+        A change of the gust keeps y_hat, so h and alpha are continuous while q and the
+        rates jump by T_g dg (the impulsive load of a sharp-edged gust).
+        """
         self.force_ext = float(force_ext)
         self.moment_ext = float(moment_ext)
+        self.gust = float(gust)
 
     def set_system(self, system: AeroelasticSystem) -> None:
-        """Switch to another system (e.g. a new U) and continue from the current state."""
+        """Switch to another system (e.g. a new U) and continue from the current physical state."""
         y = self.y
         if system.n != self.system.n:
             raise ValueError("the new system has a different state dimension")
@@ -292,13 +314,14 @@ class PiecewiseIntegrator:
 
     def snapshot(self) -> IntegratorState:
         return IntegratorState(
-            self.t, self.region, self.z.copy(), self.force_ext, self.moment_ext, self.n_events
+            self.t, self.region, self.z.copy(), self.force_ext, self.moment_ext, self.n_events, self.gust
         )
 
     def restore(self, s: IntegratorState) -> None:
         self.t, self.region, self.z = s.t, s.region, s.z.copy()
         self._proj_cache = None
         self.force_ext, self.moment_ext, self.n_events = s.force_ext, s.moment_ext, s.n_events
+        self.gust = s.gust
 
     # -- stepping -----------------------------------------------------------
     def _g(self, alpha: float, r: int) -> float:
@@ -308,7 +331,7 @@ class PiecewiseIntegrator:
         return self.eta * d * d * d
 
     def _forcing(self, st: _Step, r: int, c_hat: np.ndarray):
-        key = (r, self.force_ext, self.moment_ext)
+        key = (r, self.force_ext, self.moment_ext, self.gust)
         f = st.forcing.get(key)
         if f is None:
             ca = st.proj[0]
@@ -488,7 +511,7 @@ class PiecewiseIntegrator:
     def derivative(self, y: np.ndarray | None = None) -> np.ndarray:
         """y' at the current (or given) state, with the current inputs."""
         y = self.y if y is None else y
-        return self.system.derivative(y, self.force_ext, self.moment_ext)
+        return self.system.derivative(y, self.force_ext, self.moment_ext, self.gust)
 
 
 def _hermite_value(S0, S1, d0, d1, t):
@@ -551,6 +574,7 @@ class SimulationResult:
     ydot : (n_t, n) state derivatives.
     system : the system integrated.
     n_events : number of switching events located.
+    inputs : (n_t, 3) force_ext, moment_ext, gust acting over the interval ending at t_i.
     """
 
     t: np.ndarray
@@ -558,6 +582,7 @@ class SimulationResult:
     ydot: np.ndarray
     system: AeroelasticSystem
     n_events: int
+    inputs: np.ndarray | None = None
 
     @property
     def h(self) -> np.ndarray:
@@ -576,7 +601,8 @@ class SimulationResult:
         return self.y[:, self.system.i_alphadot]
 
     def loads(self) -> dict[str, np.ndarray]:
-        return self.system.loads(self.y, self.ydot)
+        gust = 0.0 if self.inputs is None else self.inputs[:, 2]
+        return self.system.loads(self.y, self.ydot, gust)
 
 
 def simulate(
@@ -587,24 +613,43 @@ def simulate(
     h_max: float = DEFAULT_STEP,
     force_ext: float = 0.0,
     moment_ext: float = 0.0,
+    gust: float = 0.0,
+    inputs=None,
 ) -> SimulationResult:
-    """Integrate from tau = 0 to t_end with outputs every dt_out (t_end a multiple of dt_out)."""
+    """Integrate from tau = 0 to t_end with outputs every dt_out (t_end a multiple of dt_out).
+
+    ``y0`` is the state at tau = 0 before any input acts. The inputs - constants
+    ``force_ext``, ``moment_ext``, ``gust``, or ``inputs(tau) -> (force, moment, gust)``
+    sampled at the start of each output interval - are held over the interval
+    (zero-order hold), so a non-zero constant is a step at tau = 0. The result's
+    ``inputs`` row i is what acted over the interval ending at t_i (row 0: zeros).
+    """
     t_end = check_range("t_end", t_end, 0.0, 1e9, lo_open=True)
     dt_out = check_range("dt_out", dt_out, 0.0, t_end, lo_open=True)
     n_out = int(round(t_end / dt_out))
     integ = PiecewiseIntegrator(system, y0, h_max=h_max)
-    integ.set_inputs(force_ext, moment_ext)
+    U_in = np.zeros((n_out + 1, 3))
     Y = np.empty((n_out + 1, system.n))
     Y[0] = integ.y
+    const = (force_ext, moment_ext, gust)
     for i in range(1, n_out + 1):
+        u = const if inputs is None else tuple(inputs((i - 1) * dt_out))
+        if i == 1 or inputs is not None:
+            integ.set_inputs(*u)
+        U_in[i] = u
         integ.advance(dt_out)
         Y[i] = integ.y
     t = dt_out * np.arange(n_out + 1)
+    return _result(system, t, Y, U_in, integ.n_events)
+
+
+def _result(system, t, Y, U_in, n_events) -> SimulationResult:
     from .structure import pitch_moment
 
     f = pitch_moment(Y[:, system.i_alpha], system.stiffness)
-    Yd = Y @ system.A0.T + np.outer(f, system.e) + system.B_in @ np.array([force_ext, moment_ext])
-    return SimulationResult(t=t, y=Y, ydot=Yd, system=system, n_events=integ.n_events)
+    Yd = Y @ system.A0.T + np.outer(f, system.e)
+    Yd += U_in[:, :2] @ system.B_in.T + np.outer(U_in[:, 2], system.B_g)
+    return SimulationResult(t=t, y=Y, ydot=Yd, system=system, n_events=n_events, inputs=U_in)
 
 
 def simulate_solve_ivp(
@@ -673,9 +718,9 @@ def simulate_solve_ivp(
                 filled += 1
         else:
             t = t_end
-    f = pitch_moment(Y[:, ia], st)
-    Yd = Y @ A0.T + np.outer(f, e) + Bu
-    return SimulationResult(t=t_grid, y=Y, ydot=Yd, system=system, n_events=n_events)
+    U_in = np.zeros((n_out + 1, 3))
+    U_in[1:] = (force_ext, moment_ext, 0.0)
+    return _result(system, t_grid, Y, U_in, n_events)
 
 
 __all__.append("simulate_solve_ivp")
