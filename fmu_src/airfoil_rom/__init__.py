@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from .aeroelastic import AeroelasticSystem, aeroelastic_system, downwash_matrices, load_vectors
+from .dynamics import MotionClass, classify_motion, largest_lyapunov, periodicity, poincare_section
 from .flutter import FlutterPoint, RootLocus, flutter_speed, root_locus
 from .integrator import (
     ALPHA_LIMIT,
@@ -72,6 +73,11 @@ __all__ = [
     "DEFAULT_STEP",
     "DivergenceError",
     "FlutterPoint",
+    "MotionClass",
+    "classify_motion",
+    "largest_lyapunov",
+    "periodicity",
+    "poincare_section",
     "H_LIMIT",
     "IntegratorState",
     "LatticeBasis",
