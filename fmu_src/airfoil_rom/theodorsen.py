@@ -783,3 +783,19 @@ def flutter_summary(section: SectionParams | None = None) -> dict:
     ):
         out[key] = {"speed": res["speed"], "frequency": res["frequency"]}
     return out
+
+
+def lift_coefficient_gust(k, C: TheodorsenSpec = None):
+    """Lift coefficient per unit uniform (long-wavelength) gust g = w_g/U_inf = e^{ik tau'}.
+
+    A vertical gust w_g, positive up and uniform over the chord, is a
+    plunge velocity: L = pi rho b^2 dw_g/dt + 2 pi rho U_inf b C(k) w_g, so
+    C_L / g = i pi k + 2 pi C(k). Its step response is the Wagner function:
+    C_L(tau') = 2 pi phi(tau') for tau' > 0 (plus an impulse at tau' = 0).
+    """
+    k = _check_array("k", k, 0.0, None, lo_open=True)
+    out = 1j * np.pi * k + 2 * np.pi * _C_values(k, C)
+    return out[()] if np.ndim(out) == 0 else out
+
+
+__all__.append("lift_coefficient_gust")
