@@ -60,7 +60,7 @@ __all__ = [
     "H_LIMIT",
 ]
 
-DEFAULT_STEP = 0.05
+DEFAULT_STEP = 0.1
 #: A motion with |alpha| above this (rad, 60 deg) or |h_bar| above H_LIMIT is
 #: treated as divergent: far outside the small-angle, attached-flow model.
 ALPHA_LIMIT = math.radians(60.0)
@@ -113,6 +113,7 @@ class _Region:
     const_t: np.ndarray  # V^-1 (constant forcing of the region, per unit alpha_s)
     c_a: np.ndarray  # row of V giving alpha
     c_ad: np.ndarray  # row of V giving alpha'
+    linear: bool = False  # no cubic term: exact propagation
     steps: dict = field(default_factory=dict)
 
 
@@ -202,6 +203,7 @@ class PiecewiseIntegrator:
                 const_t=-(Vinv @ system.e),  # region +1: constant -alpha_s e
                 c_a=V[ia].copy(),
                 c_ad=V[iad].copy(),
+                linear=key == 0 or self.eta == 0.0,
             )
         self._regions = regions
         self._chat = {}
@@ -228,24 +230,42 @@ class PiecewiseIntegrator:
         if st is not None:
             return st
         x = reg.D * h
-        E, p1, p2, p3 = _phi_functions(x)
-        E2, q1, _, _ = _phi_functions(0.5 * x)
-        f1 = p1 - 3.0 * p2 + 4.0 * p3
-        f2 = p2 - 2.0 * p3
-        f3 = -p2 + 4.0 * p3
-        Qv = 0.5 * h * q1
         ca = reg.c_a
-        st = _Step(
-            h=h,
-            E=E,
-            proj=np.vstack([ca, reg.c_ad, ca * E, ca * E2]),
-            W=np.column_stack([h * f1 * reg.e_t, 2.0 * h * f2 * reg.e_t, h * f3 * reg.e_t]),
-            hphi1=h * p1,
-            Qv=Qv,
-            E2Qv=E2 * Qv,
-            se=float((ca @ (Qv * reg.e_t)).real),
-            te=float((ca @ (E2 * Qv * reg.e_t)).real),
-        )
+        if reg.linear:
+            # exact propagation: only exp(Dh) and h phi1(Dh) for the constant forcing
+            E = np.exp(x)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                p1 = np.where(x == 0, 1.0, np.expm1(x) / x)
+            zero = np.zeros_like(E)
+            st = _Step(
+                h=h,
+                E=E,
+                proj=np.vstack([ca, reg.c_ad, ca * E, ca * E]),
+                W=np.zeros((E.size, 3), dtype=complex),
+                hphi1=h * p1,
+                Qv=zero,
+                E2Qv=zero,
+                se=0.0,
+                te=0.0,
+            )
+        else:
+            E, p1, p2, p3 = _phi_functions(x)
+            E2, q1, _, _ = _phi_functions(0.5 * x)
+            f1 = p1 - 3.0 * p2 + 4.0 * p3
+            f2 = p2 - 2.0 * p3
+            f3 = -p2 + 4.0 * p3
+            Qv = 0.5 * h * q1
+            st = _Step(
+                h=h,
+                E=E,
+                proj=np.vstack([ca, reg.c_ad, ca * E, ca * E2]),
+                W=np.column_stack([h * f1 * reg.e_t, 2.0 * h * f2 * reg.e_t, h * f3 * reg.e_t]),
+                hphi1=h * p1,
+                Qv=Qv,
+                E2Qv=E2 * Qv,
+                se=float((ca @ (Qv * reg.e_t)).real),
+                te=float((ca @ (E2 * Qv * reg.e_t)).real),
+            )
         if store:
             if len(reg.steps) > 8:
                 reg.steps.clear()
@@ -382,11 +402,27 @@ class PiecewiseIntegrator:
         return zn, pr[0], pr[1]
 
     def _locate(self, z, r, h, b, sigma, lo, hi, guess, c_hat):
-        """Root of sigma (alpha(theta h) - b) in [lo, hi] with S(lo) > 0 >= S(hi)."""
+        """Root of sigma (alpha(theta h) - b) in [lo, hi] with S(lo) > 0 >= S(hi).
+
+        The Hermite guess is usually within ~1e-9 of the root: then one exact
+        sub-step to the guess and a first-order correction of the state along
+        its own derivative, y(theta* h) = y(theta_g h) + dt y'(theta_g h) with
+        dt = -(alpha - b)/alpha', land on the boundary with an error
+        |y''| dt^2 / 2 < 1e-14 |y''|. Otherwise safeguarded Newton iterations
+        on sub-steps converge to |alpha - b| <= 1e-15.
+        """
         theta = min(max(guess, lo), hi)
+        zn, a, ad = self._substep(z, r, theta * h, c_hat)
+        if ad != 0.0:
+            dt = -(a - b) / ad
+            if abs(dt) < 1e-7 and lo <= theta + dt / h <= hi:
+                reg = self._region_data(r)
+                zdot = reg.D * zn + reg.e_t * self._g(a, r) + c_hat
+                return theta + dt / h, zn + dt * zdot, b, ad
         tol = 1e-15 * max(1.0, abs(b))
-        for _ in range(60):
-            zn, a, ad = self._substep(z, r, theta * h, c_hat)
+        for it in range(60):
+            if it:
+                zn, a, ad = self._substep(z, r, theta * h, c_hat)
             S = sigma * (a - b)
             if abs(S) <= tol:
                 return theta, zn, a, ad
