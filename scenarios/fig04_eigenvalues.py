@@ -17,7 +17,9 @@ import airfoil_rom as ar
 from .common import out_dir, plt, write_csv, write_json
 
 
-def run(out="out/fig04", lattice: ar.LatticeParams | None = None, plot: bool = False, n_modes: int = 20) -> dict:
+def run(
+    out="out/fig04", lattice: ar.LatticeParams | None = None, plot: bool = False, n_modes: int = 20
+) -> dict:
     out = out_dir(out)
     lat = lattice or ar.LatticeParams()
     b = ar.lattice_basis(lat)
@@ -46,7 +48,9 @@ def run(out="out/fig04", lattice: ar.LatticeParams | None = None, plot: bool = F
         ax[0].plot(z.real, z.imag, "o", ms=3)
         ax[0].set(title="(a) discrete time", xlabel="Re z", ylabel="Im z", aspect="equal")
         ax[1].plot(lam.real, lam.imag, "o", ms=3, label="all")
-        ax[1].plot(lam[:n_modes].real, lam[:n_modes].imag, "o", ms=5, mfc="none", label=f"retained R={n_modes}")
+        ax[1].plot(
+            lam[:n_modes].real, lam[:n_modes].imag, "o", ms=5, mfc="none", label=f"retained R={n_modes}"
+        )
         ax[1].axvline(0, color="k", lw=0.6)
         ax[1].set(title="(b) continuous time (per element, U/dx = 1)", xlabel="Re", ylabel="Im")
         ax[1].legend()

@@ -63,8 +63,12 @@ def run(out="out/fig05", n_k: int = 60, plot: bool = False, a: float = -0.5) -> 
         fig, axs = plt.subplots(2, 2, figsize=(10, 7))
         for ax, (key, title) in zip(
             axs.flat,
-            [("plunge_k0.5", "(a) h = cos k tau', k = 0.5"), ("pitch_k0.5", "(b) alpha = cos k tau', k = 0.5"),
-             ("plunge_k1.0", "(c) h, k = 1.0"), ("pitch_k1.0", "(d) alpha, k = 1.0")],
+            [
+                ("plunge_k0.5", "(a) h = cos k tau', k = 0.5"),
+                ("pitch_k0.5", "(b) alpha = cos k tau', k = 0.5"),
+                ("plunge_k1.0", "(c) h, k = 1.0"),
+                ("pitch_k1.0", "(d) alpha, k = 1.0"),
+            ],
             strict=True,
         ):
             k = 0.5 if "0.5" in key else 1.0
@@ -80,7 +84,9 @@ def run(out="out/fig05", n_k: int = 60, plot: bool = False, a: float = -0.5) -> 
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
         for motion, ls in (("plunge", "-"), ("pitch", "--")):
             for model in ("rom", "full", "discrete"):
-                ax[0].semilogx(ks, 100 * sweep[f"{motion}_{model}_amplitude_error"], ls, label=f"{motion} {model}")
+                ax[0].semilogx(
+                    ks, 100 * sweep[f"{motion}_{model}_amplitude_error"], ls, label=f"{motion} {model}"
+                )
                 ax[1].semilogx(ks, sweep[f"{motion}_{model}_phase_error_deg"], ls, label=f"{motion} {model}")
         ax[0].set(xlabel="k", ylabel="amplitude error [%]")
         ax[1].set(xlabel="k", ylabel="phase error [deg]")

@@ -123,8 +123,16 @@ def run_point(task: PointTask, runner: FmuRunner | None = None) -> PointResult:
         runner.run(task.t_transient, task.dt, record_from=math.inf)
         tr = runner.run(task.t_end, task.dt)
     except Exception as exc:  # noqa: BLE001 - a divergent point is a result, not a crash
-        return PointResult(task, np.array([]), np.array([]), {}, np.zeros((0, 2)), {"kind": "divergent"},
-                           diverged=True, message=str(exc))
+        return PointResult(
+            task,
+            np.array([]),
+            np.array([]),
+            {},
+            np.zeros((0, 2)),
+            {"kind": "divergent"},
+            diverged=True,
+            message=str(exc),
+        )
     lam = None
     if task.lyapunov:
         try:

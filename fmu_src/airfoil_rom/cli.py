@@ -7,6 +7,7 @@ Examples::
     airfoil-rom eigenvalues --json
     airfoil-rom simulate --speed-ratio 0.3 --alpha0-deg 3 --tau-end 2000 --json
     airfoil-rom simulate --speed 2.0 --freeplay-deg 0 --eta-k 0 --csv run.csv
+    airfoil-rom statespace --speed 5.0 --out sys.mat
 
 Defaults are the case of Zhao & Hu (2004): mu = 100, a = -0.5, x_alpha = 0.25,
 r_alpha = 0.5, omega_h/omega_alpha = 0.2, alpha_s = 0.5 deg, eta_k = 3,
@@ -179,6 +180,23 @@ def _cmd_simulate(args) -> dict:
     return out
 
 
+def _cmd_statespace(args) -> dict:
+    from .statespace import linear_state_space, save_state_space
+
+    sec, _, lat, rom = _model(args)
+    U = args.speed if args.speed is not None else args.speed_ratio * flutter_speed(sec, lat, rom).speed
+    ss = linear_state_space(U, sec, lat, rom)
+    path = save_state_space(ss, args.out)
+    return {
+        "U": U,
+        "out": str(path),
+        "n_states": ss.A.shape[0],
+        "inputs": list(ss.input_names),
+        "outputs": list(ss.output_names),
+        "max_real_pole": float(ss.poles().real.max()),
+    }
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="airfoil-rom",
@@ -223,6 +241,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--max-step", type=float, default=DEFAULT_STEP)
     s.add_argument("--csv", metavar="FILE", help="write the time history")
     s.set_defaults(run=_cmd_simulate)
+    ss = sub.add_parser("statespace", help="linearised state space (A, B, C, D) to .npz or .mat")
+    _add_model_options(ss)
+    g = ss.add_mutually_exclusive_group(required=True)
+    g.add_argument("--speed", type=float, help="reduced velocity U")
+    g.add_argument("--speed-ratio", type=float, help="U/U_L")
+    ss.add_argument("--out", required=True, help="output file, .npz or .mat")
+    ss.set_defaults(run=_cmd_statespace)
     return p
 
 

@@ -1,0 +1,129 @@
+"""Linearised state-space export: x' = A x + B u, y = C x + D u (linear pitch spring, no freeplay).
+
+Inputs u = [force_ext, moment_ext, gust]: the generalised forces of Eq. (6)
+(F b/k_alpha positive down, M/k_alpha nose up) and the uniform gust
+g = w_g/U_inf (positive up). Outputs y = [h, alpha, lift, moment]: h/b, alpha
+[rad], c_l and c_m about the elastic axis. Time is tau = omega_alpha t.
+
+The state is x = y_hat of :mod:`airfoil_rom.aeroelastic`: the physical state
+minus T_g g, the change of variable that removes the gust's derivative. For a
+gust step, h and alpha are continuous and the lift responds through D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .aeroelastic import aeroelastic_system
+from .parameters import LatticeParams, PitchStiffness, RomParams, SectionParams
+
+__all__ = ["StateSpace", "linear_state_space", "save_state_space", "load_state_space"]
+
+INPUTS = ("force_ext", "moment_ext", "gust")
+OUTPUTS = ("h", "alpha", "lift", "moment")
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    state_names: tuple
+    input_names: tuple = INPUTS
+    output_names: tuple = OUTPUTS
+    U: float = 0.0
+
+    def poles(self) -> np.ndarray:
+        return np.linalg.eigvals(self.A)
+
+    def step_response(self, t: np.ndarray, input_index: int, amplitude: float = 1.0) -> np.ndarray:
+        """Outputs (n_t, 4) for a step of one input at t = 0 from rest (exact, via the matrix exponential)."""
+        from scipy.linalg import expm
+
+        b = self.B[:, input_index] * amplitude
+        x_inf = -np.linalg.solve(self.A, b)
+        out = np.empty((len(t), self.C.shape[0]))
+        for i, ti in enumerate(t):
+            x = (np.eye(self.A.shape[0]) - expm(self.A * ti)) @ x_inf
+            out[i] = self.C @ x + self.D[:, input_index] * amplitude
+        return out
+
+
+def linear_state_space(
+    U: float,
+    section: SectionParams | None = None,
+    lattice: LatticeParams | None = None,
+    rom: RomParams | None = None,
+) -> StateSpace:
+    """The linear aeroelastic system at speed U as (A, B, C, D) with named signals."""
+    s = aeroelastic_system(U, section, PitchStiffness.linear(), lattice, rom)
+    n = s.n
+    A = s.A_lin
+    B = np.column_stack([s.B_in, s.B_ghat])
+    # lift/moment: l = U F1 Gamma_a + F2 Gamma_a', Gamma_a = Ga_y y + Ga_yd y' + Ga_g g,
+    # Gamma_a' = Gd_y y + Gd_yd y', with y = x + T_g g and y' = A_lin y + B_in F + B_g g
+    Uu = s.U
+    Ly_l = Uu * s.F1 @ s.Ga_y + s.F2 @ s.Gd_y
+    Lyd_l = Uu * s.F1 @ s.Ga_yd + s.F2 @ s.Gd_yd
+    Ly_m = Uu * s.G1 @ s.Ga_y + s.G2 @ s.Gd_y
+    Lyd_m = Uu * s.G1 @ s.Ga_yd + s.G2 @ s.Gd_yd
+    C = np.zeros((4, n))
+    D = np.zeros((4, 3))
+    C[0, s.i_h] = 1.0
+    C[1, s.i_alpha] = 1.0
+    for row, (Ly, Lyd, Lg, scale) in enumerate(
+        ((Ly_l, Lyd_l, Uu * s.F1 @ s.Ga_g, 1 / Uu**2), (Ly_m, Lyd_m, Uu * s.G1 @ s.Ga_g, 1 / (2 * Uu**2))),
+        start=2,
+    ):
+        cx = Ly + Lyd @ A
+        C[row] = scale * cx
+        D[row, :2] = scale * (Lyd @ s.B_in)
+        D[row, 2] = scale * (cx @ s.T_g + Lyd @ s.B_g + Lg)
+    names = tuple(f"q{i}" for i in range(s.n_aero)) + ("h", "alpha", "hdot_hat", "alphadot_hat")
+    return StateSpace(A=A, B=B, C=C, D=D, state_names=names, U=Uu)
+
+
+def save_state_space(ss: StateSpace, path: str | Path) -> Path:
+    """Write ``.npz`` or MATLAB ``.mat`` (by suffix) with A, B, C, D and the signal names."""
+    path = Path(path)
+    data = {
+        "A": ss.A,
+        "B": ss.B,
+        "C": ss.C,
+        "D": ss.D,
+        "U": np.array(ss.U),
+        "state_names": np.array(ss.state_names),
+        "input_names": np.array(ss.input_names),
+        "output_names": np.array(ss.output_names),
+        "time": np.array("tau = omega_alpha t"),
+    }
+    if path.suffix == ".mat":
+        from scipy.io import savemat
+
+        savemat(path, data)
+    elif path.suffix == ".npz":
+        np.savez(path, **data)
+    else:
+        raise ValueError(f"out must end in .npz or .mat, got {path.name!r}")
+    return path
+
+
+def load_state_space(path: str | Path) -> StateSpace:
+    path = Path(path)
+    if path.suffix == ".mat":
+        from scipy.io import loadmat
+
+        d = loadmat(path)
+        names = lambda k: tuple(str(s).strip() for s in d[k])  # noqa: E731
+        U = float(np.ravel(d["U"])[0])
+    else:
+        d = dict(np.load(path))
+        names = lambda k: tuple(str(s) for s in d[k])  # noqa: E731
+        U = float(d["U"])
+    return StateSpace(
+        d["A"], d["B"], d["C"], d["D"], names("state_names"), names("input_names"), names("output_names"), U
+    )

@@ -1,0 +1,89 @@
+"""Fig. 7: LCO phase trajectories at U/U_L = 0.3 with R = 20 and R = 30 retained modes (through the FMU).
+
+Paper: "the limit cycle response using 20 retained aerodynamic modes is almost
+identical with that using 30". alpha_s = 0.5 deg, eta_k = 3, alpha(0) = 3 deg.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+import airfoil_rom as ar
+
+from .common import out_dir, plt, write_csv, write_json
+from .motion import PointTask, run_point
+
+
+def run(
+    out="out/fig07",
+    t_end: float = 2000.0,
+    t_transient: float = 1000.0,
+    dt: float = 0.1,
+    plot: bool = False,
+    fmu=None,
+) -> dict:
+    from .common import FmuRunner
+
+    out = out_dir(out)
+    UL = ar.flutter_speed().speed
+    runner = FmuRunner(fmu, instance_name="fig07")
+    res = {}
+    try:
+        for R in (20, 30):
+            task = PointTask(
+                U=0.3 * UL,
+                params=(("n_modes", R),),
+                t_end=t_end,
+                t_transient=t_transient,
+                dt=dt,
+                keep_trajectory=True,
+            )
+            r = run_point(task, runner)
+            tr = r.trajectory
+            write_csv(
+                out / f"lco_R{R}.csv", {"tau": tr.t, **{k: tr[k] for k in ("h", "alpha", "hdot", "alphadot")}}
+            )
+            res[R] = r
+    finally:
+        runner.close()
+    s20, s30 = res[20].summary, res[30].summary
+    diff = max(
+        abs(s20["alpha_max_deg"] - s30["alpha_max_deg"]), abs(s20["alpha_min_deg"] - s30["alpha_min_deg"])
+    )
+    result = {
+        "U_L": UL,
+        "R20": s20,
+        "R30": s30,
+        "pitch_extreme_difference_deg": diff,
+        "paper": "R = 20 and R = 30 LCOs almost identical",
+    }
+    write_json(out / "fig07.json", result)
+    if plot:
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4.2))
+        for R, st in ((20, "o"), (30, "--")):
+            tr = res[R].trajectory
+            kw = {"ms": 1.5, "ls": "none"} if st == "o" else {"lw": 1}
+            ax[0].plot(tr["h"], tr["hdot"], st, label=f"R={R}", **kw)
+            ax[1].plot(np.degrees(tr["alpha"]), np.degrees(tr["alphadot"]), st, label=f"R={R}", **kw)
+        ax[0].set(title="(a) plunge", xlabel="h/b", ylabel="dh/dtau")
+        ax[1].set(title="(b) pitch", xlabel="alpha [deg]", ylabel="dalpha/dtau [deg]")
+        ax[1].legend()
+        fig.tight_layout()
+        fig.savefig(out / "fig07_modes.png", dpi=120)
+        plt.close(fig)
+        result["figures"] = ["fig07_modes.png"]
+    return result
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--out", default="out/fig07")
+    a = p.parse_args(argv)
+    r = run(a.out, plot=True)
+    print(f"pitch extremes R=20 vs R=30 differ by {r['pitch_extreme_difference_deg']:.2e} deg")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,113 @@
+"""Fig. 13: pitch amplitude and frequency against U/U_L for eta_k = 0, 3 and 50 (through the FMU).
+
+Paper: with pure freeplay (eta_k = 0) flutter is divergent above the linear
+flutter boundary; with the combined non-linearity the amplitude is bounded,
+and amplitude and frequency grow with U/U_L and fall with eta_k. A divergent
+point is recorded as such (the FMU stops at its documented bound with fmi2Error).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+import airfoil_rom as ar
+
+from .common import out_dir, plt, sweep, write_csv, write_json
+from .motion import PointTask, run_point
+
+ETAS = (0.0, 3.0, 50.0)
+MODES = {
+    "tiny": {"n": 4, "t_end": 600.0, "t_transient": 400.0, "range": (0.6, 1.3)},
+    "quick": {"n": 16, "t_end": 2000.0, "t_transient": 1400.0, "range": (0.2, 1.6)},
+    "full": {"n": 60, "t_end": 3000.0, "t_transient": 2000.0, "range": (0.1, 2.0)},
+}
+
+
+def _point(task):
+    return run_point(task)
+
+
+def run(out="out/fig13", mode: str = "quick", workers: int = 2, scheduler=None, plot: bool = False) -> dict:
+    cfg = MODES[mode]
+    out = out_dir(out)
+    UL = ar.flutter_speed().speed
+    ratios = np.linspace(*cfg["range"], cfg["n"])
+    tasks = [
+        PointTask(
+            U=r * UL,
+            params=(("eta_k", eta),),
+            t_end=cfg["t_end"],
+            t_transient=cfg["t_transient"],
+            dt=0.5,
+            label=f"{eta}:{r:.4f}",
+        )
+        for eta in ETAS
+        for r in ratios
+    ]
+    res = sweep(_point, tasks, workers=workers, scheduler=scheduler, desc="eta_k sweep")
+    table = {"eta_k": [], "ratio": [], "amplitude_deg": [], "frequency": [], "diverged": []}
+    curves = {}
+    for t, r in zip(tasks, res, strict=True):
+        eta = dict(t.params)["eta_k"]
+        amp = np.nan if r.diverged else 0.5 * (r.summary["alpha_max_deg"] - r.summary["alpha_min_deg"])
+        freq = np.nan if r.diverged else r.summary["dominant_frequency"]
+        table["eta_k"].append(eta)
+        table["ratio"].append(t.U / UL)
+        table["amplitude_deg"].append(amp)
+        table["frequency"].append(freq)
+        table["diverged"].append(r.diverged)
+        curves.setdefault(eta, []).append((t.U / UL, amp, freq, r.diverged))
+    write_csv(out / "eta_k_sweep.csv", table)
+    above = {eta: [c for c in curves[eta] if c[0] > 1.0] for eta in ETAS}
+    checks = {
+        "freeplay_diverges_above_UL": all(c[3] for c in above[0.0]) if above[0.0] else None,
+        "combined_bounded_above_UL": all(not c[3] for eta in (3.0, 50.0) for c in above[eta]),
+        "amplitude_falls_with_eta_k": bool(
+            np.all(
+                [
+                    a3 >= a50
+                    for (_, a3, _, d3), (_, a50, _, d50) in zip(curves[3.0], curves[50.0], strict=True)
+                    if not (d3 or d50) and np.isfinite(a3) and np.isfinite(a50) and a3 > 0.6
+                ]
+            )
+        ),
+    }
+    result = {
+        "U_L": UL,
+        "mode": mode,
+        "curves": {str(k): v for k, v in curves.items()},
+        "checks": checks,
+        "paper": "eta_k = 0 divergent above U_L; eta_k > 0 bounded; amplitude and frequency rise with "
+        "U/U_L and fall with eta_k",
+    }
+    write_json(out / "fig13.json", result)
+    if plot:
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4.2))
+        for eta, mk in zip(ETAS, ("o", "s", "d"), strict=True):
+            c = np.array([(x[0], x[1], x[2]) for x in curves[eta]], dtype=float)
+            ax[0].plot(c[:, 0], c[:, 1], mk + "-", ms=4, mfc="none", label=f"eta_k = {eta:g}")
+            ax[1].plot(c[:, 0], c[:, 2], mk + "-", ms=4, mfc="none", label=f"eta_k = {eta:g}")
+        ax[0].set(xlabel="U/U_L", ylabel="pitch amplitude [deg]", title="(a)")
+        ax[1].set(xlabel="U/U_L", ylabel="omega / omega_alpha", title="(b)")
+        ax[0].legend()
+        fig.tight_layout()
+        fig.savefig(out / "fig13_eta_k.png", dpi=120)
+        plt.close(fig)
+        result["figures"] = ["fig13_eta_k.png"]
+    return result
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--out", default="out/fig13")
+    p.add_argument("--full", action="store_true")
+    p.add_argument("--workers", type=int, default=2)
+    a = p.parse_args(argv)
+    r = run(a.out, mode="full" if a.full else "quick", workers=a.workers, plot=True)
+    print(r["checks"])
+
+
+if __name__ == "__main__":
+    main()
