@@ -31,11 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aeroelastic import U_MAX, AeroelasticSystem, aeroelastic_system
-from .flutter import flutter_speed
 from .integrator import (
     ALPHA_LIMIT,
     DEFAULT_STEP,
     H_LIMIT,
+    DivergenceError,
     IntegratorState,
     PiecewiseIntegrator,
 )
@@ -55,6 +55,7 @@ __all__ = [
     "OUTPUT_NAMES",
     "PARAMETER_KINDS",
     "CoSimSession",
+    "DivergenceError",
     "FmuState",
     "ModelSpec",
     "SessionState",
@@ -103,6 +104,8 @@ def default_speed(
     rom: RomParams | None = None,
 ) -> float:
     """``fraction`` times the linear flutter speed U_L of the model (0.3 U_L ~ 1.886 by default)."""
+    from .flutter import flutter_speed  # scipy.optimize: not needed to run the FMU
+
     fraction = check_range("fraction", fraction, 0.0, None, lo_open=True)
     return fraction * flutter_speed(section=section, lattice=lattice, rom=rom).speed
 
