@@ -47,7 +47,7 @@ def ensure_fmu(path: str | Path | None = None) -> Path:
     """Path of the FMU; builds it with ``build_fmu.py`` if it is missing."""
     p = Path(path) if path else Path(os.environ.get("AIRFOIL_FMU", DEFAULT_FMU))
     if not p.exists():
-        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out", str(p)], check=True)
+        subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--dest", str(p.parent)], check=True)
     return p
 
 

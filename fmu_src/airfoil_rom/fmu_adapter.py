@@ -376,8 +376,12 @@ def _integrator_to_json(s: IntegratorState) -> tuple[dict, dict, list[bytes]]:
             a = np.ascontiguousarray(v)
             dtype = a.dtype.newbyteorder("<")
             raw = a.astype(dtype, copy=False).tobytes()
-            arrays[f.name] = {"dtype": dtype.str, "shape": list(a.shape), "offset": offset,
-                              "nbytes": len(raw)}
+            arrays[f.name] = {
+                "dtype": dtype.str,
+                "shape": list(a.shape),
+                "offset": offset,
+                "nbytes": len(raw),
+            }
             blobs.append(raw)
             offset += len(raw)
         elif isinstance(v, (bool, np.bool_)):

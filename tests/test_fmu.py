@@ -1,0 +1,862 @@
+"""The AeroelasticAirfoil FMU (FMI 2.0 co-simulation, pythonfmu slave + native status front).
+
+The FMU is built once per session (``build_fmu.build``) into a temporary folder.
+It is driven by fmpy's ``simulate_fmu``, by fmpy's low-level ``FMU2Slave``, by
+the ``fmpy simulate`` command line and by libcosimpy, and compared with the
+library's own integration (``airfoil_rom.simulate``) of the same case.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import subprocess
+import sys
+import textwrap
+import time
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+
+import airfoil_rom as ar
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import build_fmu  # noqa: E402
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import (  # noqa: E402
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+pytestmark = pytest.mark.skipif(
+    platform.system() != "Linux" or platform.machine() != "x86_64",
+    reason="the FMU ships a Linux x86-64 binary with the status front",
+)
+
+OUTPUTS = ("h", "alpha", "hdot", "alphadot", "lift", "moment", "Qh", "Qa")
+PARAMETERS = (
+    "mu",
+    "a",
+    "x_alpha",
+    "r_alpha",
+    "omega_ratio",
+    "alpha_s",
+    "eta_k",
+    "U",
+    "n_modes",
+    "static_correction",
+    "n_chord",
+    "n_wake",
+    "relaxation",
+    "h0",
+    "alpha0",
+    "hdot0",
+    "alphadot0",
+    "max_step",
+)
+FMI_ERROR = 3
+
+
+# -- fixtures -------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="session")
+def fmu_path(tmp_path_factory) -> Path:
+    return build_fmu.build(tmp_path_factory.mktemp("fmu"), verbose=False)
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(fmu_path, tmp_path_factory) -> Path:
+    return Path(extract(str(fmu_path), tmp_path_factory.mktemp("fmu_extracted")))
+
+
+@pytest.fixture(scope="session")
+def md(fmu_path):
+    return read_model_description(str(fmu_path))
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _restore_sys_path():
+    """pythonfmu prepends each instance's resources folder to sys.path; undo that afterwards."""
+    saved = list(sys.path)
+    yield
+    sys.path[:] = saved
+
+
+@pytest.fixture(scope="session")
+def start(md) -> dict:
+    """Start values from the model description."""
+    out = {}
+    for v in md.modelVariables:
+        if v.start is not None:
+            out[v.name] = {"Real": float, "Integer": int, "Boolean": lambda s: s in (True, "true", "1")}[
+                v.type
+            ](v.start)
+    return out
+
+
+def reference(start, t_end, dt, **changes):
+    """The library's own integration of the FMU's case (start values with ``changes``)."""
+    p = dict(start, **changes)
+    sec = ar.SectionParams(
+        mu=p["mu"], a=p["a"], x_alpha=p["x_alpha"], r_alpha=p["r_alpha"], omega_ratio=p["omega_ratio"]
+    )
+    st = ar.PitchStiffness(alpha_s=p["alpha_s"], eta_k=p["eta_k"])
+    lat = ar.LatticeParams(n_chord=p["n_chord"], n_wake=p["n_wake"], relaxation=p["relaxation"])
+    rom = ar.RomParams(n_modes=p["n_modes"], static_correction=p["static_correction"])
+    system = ar.aeroelastic_system(p["U"], section=sec, stiffness=st, lattice=lat, rom=rom)
+    y0 = ar.initial_state(system, h0=p["h0"], alpha0=p["alpha0"], hdot0=p["hdot0"], alphadot0=p["alphadot0"])
+    return ar.simulate(system, y0, t_end, dt, h_max=p["max_step"])
+
+
+def reference_outputs(res) -> dict:
+    loads = res.loads()
+    return {
+        "h": res.h,
+        "alpha": res.alpha,
+        "hdot": res.hdot,
+        "alphadot": res.alphadot,
+        "lift": loads["cl"],
+        "moment": loads["cm"],
+        "Qh": loads["Qh"],
+        "Qa": loads["Qa"],
+    }
+
+
+def pitch_extremes(t, alpha, alphadot):
+    """(max, min) of alpha in degrees over the second half of the record."""
+    s = ar.response_summary(t, np.zeros_like(t), alpha, np.zeros_like(t), alphadot)
+    return np.array([s["alpha_max_deg"], s["alpha_min_deg"]])
+
+
+class Instance:
+    """An FMU instance through fmpy's FMU2Slave, with its log messages captured."""
+
+    def __init__(
+        self, fmu_dir, md, name="airfoil", start_values=None, logging=True, initialize=True, start_time=0.0
+    ):
+        self.md = md
+        self.vars = {v.name: v for v in md.modelVariables}
+        self.messages: list[tuple[int, str]] = []
+
+        def logger(env, instance, status, category, message):
+            self.messages.append((status, message.decode()))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+        self._callbacks = cb  # keep the ctypes callbacks alive
+        self.fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=str(fmu_dir),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.fmu.instantiate(callbacks=cb, loggingOn=logging)
+        self.t = start_time
+        self.fmu.setupExperiment(startTime=start_time)
+        self.fmu.enterInitializationMode()
+        if start_values:
+            self.set(**start_values)
+        if initialize:
+            self.fmu.exitInitializationMode()
+
+    def set(self, **values):
+        for name, value in values.items():
+            v = self.vars[name]
+            vr = [v.valueReference]
+            if v.type == "Real":
+                self.fmu.setReal(vr, [float(value)])
+            elif v.type == "Integer":
+                self.fmu.setInteger(vr, [int(value)])
+            else:
+                self.fmu.setBoolean(vr, [bool(value)])
+
+    def get(self, *names) -> list:
+        return self.fmu.getReal([self.vars[n].valueReference for n in names])
+
+    def run(self, dt, n, names=OUTPUTS) -> np.ndarray:
+        """n steps of dt; rows: the outputs after each step (the first row: before)."""
+        vrs = [self.vars[n_].valueReference for n_ in names]
+        out = np.empty((n + 1, len(vrs)))
+        out[0] = self.fmu.getReal(vrs)
+        for i in range(n):
+            self.fmu.doStep(self.t, dt)
+            self.t += dt
+            out[i + 1] = self.fmu.getReal(vrs)
+        return out
+
+    def errors(self) -> str:
+        return "\n".join(m for s, m in self.messages if s >= FMI_ERROR)
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+# -- build and model description ----------------------------------------------------
+
+
+def test_build_validates_and_describes_every_variable(fmu_path, md, U_L):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmu_path)) == []
+    assert md.modelName == "AeroelasticAirfoil" and md.fmiVersion == "2.0"
+    assert "tau = omega_alpha t" in md.description
+    cs = md.coSimulation
+    assert cs.modelIdentifier == "AeroelasticAirfoil"
+    assert cs.canHandleVariableCommunicationStepSize
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+
+    v = {x.name: x for x in md.modelVariables}
+    assert set(v) == set(PARAMETERS) | {"force_ext", "moment_ext"} | set(OUTPUTS)
+    for x in md.modelVariables:
+        assert x.description, x.name
+        if x.type == "Real":
+            assert x.unit, x.name
+    for name in ("alpha_s", "alpha0", "alphadot0", "alpha", "alphadot"):
+        assert v[name].unit == "rad" and v[name].displayUnit == "deg", name
+    assert v["eta_k"].unit == "1/rad2"
+    units = {u.name: u for u in md.unitDefinitions}
+    assert set(units) == {"1", "rad", "1/rad2"}
+    deg = units["rad"].displayUnits[0]
+    assert deg.name == "deg" and deg.factor == pytest.approx(180 / math.pi, rel=1e-15)
+
+    for name in PARAMETERS:
+        assert v[name].causality == "parameter"
+        assert v[name].variability == ("tunable" if name == "U" else "fixed")
+    assert v["n_modes"].type == v["n_chord"].type == v["n_wake"].type == "Integer"
+    assert v["static_correction"].type == "Boolean"
+    for name in ("force_ext", "moment_ext"):
+        assert v[name].causality == "input" and float(v[name].start) == 0.0
+    # defaults: the paper's case, U = 0.3 U_L computed at build time
+    assert float(v["U"].start) == pytest.approx(0.3 * U_L, rel=1e-12)
+    assert float(v["alpha0"].start) == pytest.approx(math.radians(3.0), rel=1e-15)
+    assert float(v["alpha_s"].start) == pytest.approx(math.radians(0.5), rel=1e-15)
+    assert float(v["eta_k"].start) == 3.0 and float(v["mu"].start) == 100.0
+    assert float(v["max_step"].start) == ar.DEFAULT_STEP
+
+    # ModelStructure: outputs; the loads feed through the inputs, the motion does not
+    outs = {u.variable.name: u for u in md.outputs}
+    assert list(outs) == list(OUTPUTS)
+    inputs = {v["force_ext"], v["moment_ext"]}
+    for name in ("h", "alpha", "hdot", "alphadot"):
+        assert outs[name].dependencies == []
+    for name in ("lift", "moment", "Qh", "Qa"):
+        assert set(outs[name].dependencies) == inputs
+    initial = {u.variable.name: u for u in md.initialUnknowns}
+    assert list(initial) == list(OUTPUTS)
+    assert [d.name for d in initial["alpha"].dependencies] == ["alpha0"]
+    assert v["max_step"] not in initial["lift"].dependencies
+    assert v["U"] in initial["lift"].dependencies
+
+    with zipfile.ZipFile(fmu_path) as z:
+        names = set(z.namelist())
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+        info = json.loads(z.read("resources/airfoil_fmu_data/build.json"))
+    # schema order: CoSimulation, UnitDefinitions, LogCategories, DefaultExperiment, ...
+    assert [c.tag for c in root][:2] == ["CoSimulation", "UnitDefinitions"]
+    assert "resources/airfoil_rom/fmu_adapter.py" in names
+    assert f"resources/airfoil_fmu_data/{info['basis_file']}" in names
+    assert "binaries/linux64/AeroelasticAirfoil.so" in names
+    assert "binaries/linux64/AeroelasticAirfoil_pythonfmu.so" in names
+    assert info["status_front"] is True
+    assert info["U_flutter"] == pytest.approx(U_L, rel=1e-12)
+
+
+# -- equality with the library -------------------------------------------------------
+
+
+def test_linear_case_equals_library(fmu_dir, md, start):
+    """alpha_s = eta_k = 0 through simulate_fmu: every output to 1e-8 relative."""
+    t_end, dt = 200.0, 0.05
+    lin = {"alpha_s": 0.0, "eta_k": 0.0}
+    r = simulate_fmu(
+        str(fmu_dir),
+        model_description=md,
+        stop_time=t_end,
+        output_interval=dt,
+        start_values=lin,
+        output=list(OUTPUTS),
+    )
+    ref = reference_outputs(reference(start, t_end, dt, **lin))
+    assert np.allclose(r["time"], np.arange(len(r)) * dt, rtol=0, atol=1e-9)
+    for name in OUTPUTS:
+        err = np.abs(r[name] - ref[name]).max() / np.abs(ref[name]).max()
+        assert err < 1e-8, (name, err)
+
+
+def test_lco_equals_library(fmu_dir, md, start, U_L):
+    """The paper's LCO at U/U_L = 0.3 through simulate_fmu: pitch extremes to 1e-4 deg."""
+    t_end, dt = 1000.0, 0.05
+    assert start["U"] == pytest.approx(0.3 * U_L, rel=1e-12)
+    r = simulate_fmu(
+        str(fmu_dir), model_description=md, stop_time=t_end, output_interval=dt, output=["alpha", "alphadot"]
+    )
+    res = reference(start, t_end, dt)
+    fmu_ext = pitch_extremes(r["time"], r["alpha"], r["alphadot"])
+    lib_ext = pitch_extremes(res.t, res.alpha, res.alphadot)
+    assert np.abs(fmu_ext - lib_ext).max() < 1e-4, (fmu_ext, lib_ext)
+    assert 0.5 < fmu_ext[0] < 2.0 and -2.0 < fmu_ext[1] < -0.3  # an LCO of about 1 deg
+
+
+def test_constant_step_is_bit_identical_to_simulate(fmu_dir, md, start):
+    """FMU2Slave with a constant step reproduces simulate(dt_out = step) bit for bit."""
+    dt, n = 0.05, 2000
+    inst = Instance(fmu_dir, md)
+    got = inst.run(dt, n)
+    inst.close()
+    ref = reference_outputs(reference(start, n * dt, dt))
+    for j, name in enumerate(OUTPUTS[:4]):
+        assert np.array_equal(got[:, j], ref[name]), name
+    for j, name in enumerate(OUTPUTS[4:], start=4):
+        np.testing.assert_allclose(got[:, j], ref[name], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.slow
+def test_communication_step_does_not_change_the_lco(fmu_dir, md):
+    """Steps 0.01 and 0.5 give the same pitch extremes over tau 500..1000 within 1e-4 deg."""
+    t_end = 1000.0
+    ext = {}
+    for dt in (0.01, 0.5):
+        n = int(round(t_end / dt))
+        inst = Instance(fmu_dir, md, name=f"dt{dt}")
+        out = inst.run(dt, n, names=("alpha", "alphadot"))
+        inst.close()
+        t = dt * np.arange(n + 1)
+        ext[dt] = pitch_extremes(t, out[:, 0], out[:, 1])
+    diff = np.abs(ext[0.01] - ext[0.5]).max()
+    assert diff < 1e-4, (ext, diff)
+
+
+# -- FMU state ---------------------------------------------------------------------------
+
+
+def test_state_get_set_and_serialization_continue_bit_for_bit(fmu_dir, md, U_L):
+    dt = 0.05
+    inst = Instance(fmu_dir, md, name="orig")
+    inst.run(dt, 1000)
+    inst.set(U=0.35 * U_L, force_ext=1e-4, moment_ext=-2e-4)  # part of the state
+    inst.run(dt, 100)
+    t_snap = inst.t
+    state = inst.fmu.getFMUstate()
+    blob = inst.fmu.serializeFMUstate(state)
+    assert isinstance(blob, bytes) and len(blob) > 0
+    first = inst.run(dt, 400)
+
+    # the same instance, after a different path (other inputs and U)
+    inst.set(U=0.2 * U_L, force_ext=0.0)
+    inst.run(dt, 50)
+    inst.fmu.setFMUstate(state)
+    assert inst.get("U") == [0.35 * U_L]
+    inst.t = t_snap
+    again = inst.run(dt, 400)
+    assert np.array_equal(first, again)
+
+    # de-serialised into a fresh instance that was never initialised
+    fresh = Instance(fmu_dir, md, name="fresh", initialize=False)
+    restored = fresh.fmu.deSerializeFMUstate(blob)
+    fresh.fmu.setFMUstate(restored)
+    assert fresh.get("U", "force_ext", "moment_ext") == [0.35 * U_L, 1e-4, -2e-4]
+    fresh.t = t_snap
+    third = fresh.run(dt, 400)
+    assert np.array_equal(first, third)
+
+    fresh.fmu.freeFMUstate(restored)
+    inst.fmu.freeFMUstate(state)
+    fresh.close()
+    inst.close()
+
+
+def test_corrupt_serialized_state_is_an_error(fmu_dir, md):
+    inst = Instance(fmu_dir, md)
+    blob = bytearray(inst.fmu.serializeFMUstate(inst.fmu.getFMUstate()))
+    blob[len(blob) // 2] ^= 0xFF
+    bad = inst.fmu.deSerializeFMUstate(bytes(blob))
+    with pytest.raises(FMICallException) as exc:
+        inst.fmu.setFMUstate(bad)
+    assert exc.value.status == FMI_ERROR
+    assert "corrupt" in inst.errors()
+    inst.run(0.05, 10)  # the instance goes on from its own state
+    inst.close()
+
+
+# -- instances and parameters ----------------------------------------------------------
+
+
+def test_two_instances_with_different_parameters_stay_independent(fmu_dir, md, start, U_L):
+    dt, n = 0.05, 600
+    other = {"U": 0.5 * U_L, "alpha0": math.radians(2.0), "eta_k": 1.0}
+    a = Instance(fmu_dir, md, name="a")
+    b = Instance(fmu_dir, md, name="b", start_values=other)
+    va = [a.vars[x].valueReference for x in OUTPUTS]
+    vb = [b.vars[x].valueReference for x in OUTPUTS]
+    ya, yb = [a.fmu.getReal(va)], [b.fmu.getReal(vb)]
+    for _ in range(n):  # interleaved
+        a.fmu.doStep(a.t, dt)
+        a.t += dt
+        b.fmu.doStep(b.t, dt)
+        b.t += dt
+        ya.append(a.fmu.getReal(va))
+        yb.append(b.fmu.getReal(vb))
+    a.close()
+    b.close()
+    ra = reference_outputs(reference(start, n * dt, dt))
+    rb = reference_outputs(reference(start, n * dt, dt, **other))
+    assert np.array_equal(np.array(ya)[:, 1], ra["alpha"])
+    assert np.array_equal(np.array(yb)[:, 1], rb["alpha"])
+    assert np.array_equal(np.array(yb)[:, 0], rb["h"])
+
+
+INVALID = [
+    ("mu", -1.0, "mu"),
+    ("mu", math.nan, "mu"),
+    ("a", 1.0, "a = 1"),
+    ("x_alpha", 0.6, "x_alpha"),
+    ("r_alpha", 0.0, "r_alpha"),
+    ("omega_ratio", math.inf, "omega_ratio"),
+    ("alpha_s", 0.6, "alpha_s"),
+    ("alpha_s", -math.inf, "alpha_s"),
+    ("eta_k", -1.0, "eta_k"),
+    ("U", 0.0, "U = 0"),
+    ("U", 2000.0, "U = 2000"),
+    ("U", math.nan, "U"),
+    ("n_modes", 21, "n_modes = 21"),
+    ("n_modes", 300, "n_modes = 300"),
+    ("n_modes", 0, "n_modes = 0"),
+    ("n_chord", 1, "n_chord = 1"),
+    ("n_wake", 1, "n_wake = 1"),
+    ("relaxation", 1.0, "relaxation"),
+    ("h0", math.nan, "h0"),
+    ("h0", 200.0, "h0 = 200"),
+    ("alpha0", 2.0, "alpha0 = 2"),
+    ("hdot0", math.inf, "hdot0"),
+    ("alphadot0", math.nan, "alphadot0"),
+    ("max_step", 0.0, "max_step = 0"),
+    ("max_step", 20.0, "max_step = 20"),
+]
+
+
+@pytest.mark.parametrize(("name", "value", "expected"), INVALID, ids=[f"{n}={v}" for n, v, _ in INVALID])
+def test_invalid_parameter_is_an_error_at_initialization(fmu_dir, md, name, value, expected):
+    inst = Instance(fmu_dir, md, name="bad", start_values={name: value}, initialize=False)
+    with pytest.raises(FMICallException) as exc:
+        inst.fmu.exitInitializationMode()
+    assert exc.value.status == FMI_ERROR
+    log = inst.errors()
+    assert "invalid parameter" in log and expected in log, log
+    assert "range" in log or "must be" in log or "splits" in log, log
+    inst.close()  # terminate and free still work
+    ok = Instance(fmu_dir, md, name="next")  # and the process goes on
+    ok.run(0.05, 5)
+    assert ok.errors() == ""
+    ok.close()
+
+
+def test_error_message_reaches_the_logger_with_logging_off(fmu_dir, md):
+    inst = Instance(fmu_dir, md, logging=False, start_values={"mu": -2.0}, initialize=False)
+    with pytest.raises(FMICallException):
+        inst.fmu.exitInitializationMode()
+    assert "mu = -2 is outside its valid range" in inst.errors()
+    inst.close()
+
+
+def test_tunable_U_invalid_change_is_an_error_and_keeps_U(fmu_dir, md, start):
+    inst = Instance(fmu_dir, md)
+    inst.run(0.05, 20)
+    for bad in (-1.0, math.nan, math.inf, 5000.0):
+        with pytest.raises(FMICallException) as exc:
+            inst.set(U=bad)
+        assert exc.value.status == FMI_ERROR
+        assert inst.get("U") == [start["U"]]
+    assert "valid range (0, 1000]" in inst.errors()
+    with pytest.raises(FMICallException):
+        inst.set(mu=50.0)  # fixed after initialisation
+    assert "fixed parameter" in inst.errors()
+    inst.set(mu=start["mu"])  # the same value is accepted
+    inst.run(0.05, 20)
+    inst.close()
+
+
+def test_bad_step_size_is_an_error_and_the_run_goes_on(fmu_dir, md, start):
+    inst = Instance(fmu_dir, md)
+    inst.run(0.05, 10)
+    for bad in (-0.05, 0.0, math.nan):
+        with pytest.raises(FMICallException) as exc:
+            inst.fmu.doStep(inst.t, bad)
+        assert exc.value.status == FMI_ERROR
+    assert "step size must be positive" in inst.errors()
+    out = inst.run(0.05, 10, names=("alpha",))
+    inst.close()
+    assert out[-1, 0] == reference(start, 1.0, 0.05).alpha[-1]
+
+
+def test_change_of_U_continues_smoothly(fmu_dir, md, start, U_L):
+    dt, n1, n2 = 0.05, 2000, 400
+    U2 = 0.6 * U_L
+    inst = Instance(fmu_dir, md)
+    a = inst.run(dt, n1)
+    inst.set(U=U2)
+    b = inst.run(dt, n2)
+    inst.close()
+    np.testing.assert_allclose(b[0, :4], a[-1, :4], rtol=1e-12, atol=1e-16)
+    # no jump in h and alpha: the first step after the change moves them no more than the
+    # rates allow
+    for j, jd in ((0, 2), (1, 3)):
+        step = abs(b[1, j] - b[0, j])
+        bound = dt * max(abs(b[0, jd]), abs(b[1, jd])) * 1.05 + 1e-12
+        assert step <= bound, (j, step, bound)
+    # the library doing the same: set_system at the same instant
+    p = dict(start)
+    res = reference(p, n1 * dt, dt)
+    system = res.system
+    integ = ar.PiecewiseIntegrator(system, ar.initial_state(system, alpha0=p["alpha0"]), h_max=p["max_step"])
+    for _ in range(n1):
+        integ.advance(dt)
+    integ.set_system(ar.aeroelastic_system(U2, stiffness=system.stiffness))
+    alpha = [integ.y[system.i_alpha]]
+    for _ in range(n2):
+        integ.advance(dt)
+        alpha.append(integ.y[system.i_alpha])
+    assert np.array_equal(b[:, 1], np.array(alpha))
+
+
+def test_divergent_motion_stops_at_the_bound_with_an_error(fmu_dir, md, U_L):
+    inst = Instance(fmu_dir, md, start_values={"U": 1.2 * U_L, "alpha_s": 0.0, "eta_k": 0.0})
+    with pytest.raises(FMICallException) as exc:
+        inst.run(0.5, 200)
+    assert exc.value.status == FMI_ERROR
+    assert "divergent motion" in inst.errors() and "60 deg" in inst.errors()
+    alpha, h = inst.get("alpha", "h")
+    assert math.isfinite(alpha) and math.isfinite(h)
+    assert abs(alpha) >= ar.ALPHA_LIMIT
+    with pytest.raises(FMICallException):  # no further steps after the error
+        inst.fmu.doStep(inst.t, 0.5)
+    assert "error phase" in inst.errors()
+    inst.close()
+
+
+def test_initial_outputs_and_input_feedthrough(fmu_dir, md, start):
+    inst = Instance(fmu_dir, md, initialize=False, start_values={"alpha0": 0.02})
+    before = inst.get(*OUTPUTS)  # InitialUnknowns, in initialization mode
+    assert before[1] == 0.02
+    inst.fmu.exitInitializationMode()
+    after = inst.get(*OUTPUTS)
+    np.testing.assert_allclose(after, before, rtol=1e-12, atol=1e-15)
+    inst.set(moment_ext=1e-3)  # the loads depend on the inputs at once, the motion does not
+    pushed = inst.get(*OUTPUTS)
+    assert pushed[:4] == after[:4]
+    assert pushed[4] != after[4] and pushed[6] != after[6]
+    inst.close()
+
+
+def test_reset_gives_a_fresh_instance(fmu_dir, md):
+    inst = Instance(fmu_dir, md)
+    first = inst.run(0.05, 100)
+    inst.fmu.reset()
+    inst.t = 0.0
+    inst.fmu.setupExperiment(startTime=0.0)
+    inst.fmu.enterInitializationMode()
+    inst.fmu.exitInitializationMode()
+    assert np.array_equal(inst.run(0.05, 100), first)
+    inst.close()
+
+
+def test_initialization_is_fast_with_the_shipped_basis(fmu_dir, md):
+    t0 = time.perf_counter()
+    inst = Instance(fmu_dir, md)
+    elapsed = time.perf_counter() - t0
+    log = "\n".join(m for _, m in inst.messages)
+    inst.close()
+    assert "lattice basis shipped" in log, log
+    assert elapsed < 1.0, elapsed
+
+
+def test_another_lattice_is_computed_and_cached_on_first_use(fmu_dir, md):
+    import os
+
+    cache = Path(os.environ["AIRFOIL_ROM_CACHE"])  # the session's private cache (conftest)
+    before = set(cache.glob("lattice-*.npz"))
+    lattice = {"n_chord": 18, "n_wake": 54, "n_modes": 12}
+    inst = Instance(fmu_dir, md, start_values=lattice)
+    log = "\n".join(m for _, m in inst.messages)
+    inst.run(0.1, 50)
+    inst.close()
+    assert "R = 12" in log and "lattice basis built" in log, log
+    assert len(set(cache.glob("lattice-*.npz")) - before) == 1  # written to the user cache
+
+
+# -- other importers -------------------------------------------------------------------
+
+
+def _run_python(code: str, timeout=240) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
+    )
+
+
+def test_fmpy_command_line(fmu_path, start, tmp_path):
+    out = tmp_path / "cli.csv"
+    fmpy_cli = Path(sys.executable).with_name("fmpy")
+    cmd = [
+        str(fmpy_cli) if fmpy_cli.exists() else "fmpy",
+        "simulate",
+        str(fmu_path),
+        "--stop-time",
+        "50",
+        "--output-interval",
+        "0.05",
+        "--start-values",
+        "alpha0",
+        "0.04",
+        "--output-variables",
+        "h",
+        "alpha",
+        "lift",
+        "--output-file",
+        str(out),
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    ref = reference(start, 50.0, 0.05, alpha0=0.04)
+    assert np.abs(data["alpha"] - ref.alpha).max() < 1e-10
+    assert np.abs(data["lift"] - ref.loads()["cl"]).max() < 1e-9
+
+    bad = subprocess.run(
+        cmd[:-2] + [str(tmp_path / "bad.csv"), "--start-values", "U", "-1"],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert bad.returncode != 0
+    assert "invalid parameter: U = -1" in bad.stdout + bad.stderr
+
+
+def test_bundled_library_needs_only_numpy_and_scipy(fmu_path):
+    """A fresh process where ``import airfoil_rom`` fails runs the FMU from its bundle."""
+    proc = _run_python(f"""
+        import sys, time
+        sys.modules["airfoil_rom"] = None  # an installed airfoil_rom would be found otherwise
+        t0 = time.perf_counter()
+        from fmpy import simulate_fmu
+        r = simulate_fmu({str(fmu_path)!r}, stop_time=10.0, output_interval=0.05,
+                         output=["alpha"])
+        print("OK", len(r), r["alpha"][-1], time.perf_counter() - t0)
+        assert not any(m == "airfoil_rom" or m.startswith("airfoil_rom.")
+                       for m in sys.modules if sys.modules[m] is not None)
+    """)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.startswith("OK 201"), proc.stdout
+
+
+def test_libcosimpy_run_equals_fmpy(fmu_path, fmu_dir, md):
+    pytest.importorskip("libcosimpy")
+    dt, n = 0.05, 1000
+    proc = _run_python(f"""
+        import json
+        from libcosimpy.CosimEnums import CosimVariableType
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+        from libcosimpy.CosimSlave import CosimLocalSlave
+
+        log_output_level(CosimLogLevel.ERROR)
+        ex = CosimExecution.from_step_size({int(round(dt * 1e9))})
+        i = ex.add_local_slave(CosimLocalSlave(fmu_path={str(fmu_path)!r}, instance_name="wing"))
+        refs = {{v.name.decode(): v.reference for v in ex.slave_variables(i)}}
+        obs = CosimObserver.create_time_series()
+        ex.add_observer(obs)
+        names = ["h", "alpha", "lift"]
+        for name in names:
+            obs.start_time_series(i, refs[name], CosimVariableType.REAL)
+        assert ex.step({n})
+        out = {{}}
+        for name in names:
+            _, steps, values = obs.time_series_real_samples(i, refs[name], from_step=0,
+                                                            sample_count={n + 1})
+            out[name] = [list(steps), list(values)]
+        print("RESULT" + json.dumps(out))
+    """)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("RESULT"))
+    cosim = json.loads(line[len("RESULT") :])
+    inst = Instance(fmu_dir, md)
+    ours = inst.run(dt, n, names=("h", "alpha", "lift"))
+    inst.close()
+    for j, name in enumerate(("h", "alpha", "lift")):
+        steps, values = cosim[name]
+        assert len(values) >= n - 1
+        got = ours[np.array(steps, dtype=int), j]
+        scale = np.abs(ours[:, j]).max()
+        assert np.abs(np.array(values) - got).max() <= 1e-10 * scale, name
+
+
+EXIT_CHECK = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu, ident = sys.argv[1], sys.argv[2]
+d = extract(fmu)
+md = read_model_description(fmu)
+for j in range(2):
+    f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=ident, instanceName="x")
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.exitInitializationMode()
+    f.doStep(0.0, 0.5)
+    f.terminate()
+    f.freeInstance()
+print("done")
+"""
+
+
+def test_host_process_exits_cleanly(fmu_path):
+    """pythonfmu 0.7.0's library writes into freed memory at process exit (its static
+    shared_ptr is reset from an ELF destructor after the C++ exit handlers destroyed it);
+    the status front resets it first. Through the front the host exits with 0; the bare
+    pythonfmu library, loaded directly, typically aborts."""
+    runs = [
+        subprocess.run(
+            [sys.executable, "-c", EXIT_CHECK, str(fmu_path), "AeroelasticAirfoil"],
+            capture_output=True,
+            text=True,
+            timeout=240,
+        )
+        for _ in range(3)
+    ]
+    for r in runs:
+        assert r.returncode == 0 and "done" in r.stdout, (r.returncode, r.stderr[-2000:])
+    bare = subprocess.run(
+        [sys.executable, "-c", EXIT_CHECK, str(fmu_path), "AeroelasticAirfoil_pythonfmu"],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert "done" in bare.stdout  # the results are not affected, only the exit
+
+
+C_HOST = r"""
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+typedef void *C;
+typedef unsigned int VR;
+typedef struct {
+    void (*logger)(void *, const char *, int, const char *, const char *, ...);
+    void *(*alloc)(size_t, size_t);
+    void (*release)(void *);
+    void *step_finished;
+    void *env;
+} Callbacks;
+static void logger(void *env, const char *name, int status, const char *cat, const char *msg, ...)
+{
+    va_list ap;
+    va_start(ap, msg);
+    printf("LOG %d ", status);
+    vprintf(msg, ap);
+    printf("\n");
+    va_end(ap);
+}
+int main(int argc, char **argv)
+{
+    /* argv: library, resource URI, value reference of alpha, of mu, mu value */
+    void *h = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (!h) { printf("dlopen: %s\n", dlerror()); return 2; }
+    C (*inst)(const char *, int, const char *, const char *, const Callbacks *, int, int) =
+        dlsym(h, "fmi2Instantiate");
+    int (*setup)(C, int, double, double, int, double) = dlsym(h, "fmi2SetupExperiment");
+    int (*enter)(C) = dlsym(h, "fmi2EnterInitializationMode");
+    int (*leave)(C) = dlsym(h, "fmi2ExitInitializationMode");
+    int (*step)(C, double, double, int) = dlsym(h, "fmi2DoStep");
+    int (*get)(C, const VR *, size_t, double *) = dlsym(h, "fmi2GetReal");
+    int (*set)(C, const VR *, size_t, const double *) = dlsym(h, "fmi2SetReal");
+    int (*terminate)(C) = dlsym(h, "fmi2Terminate");
+    void (*release)(C) = dlsym(h, "fmi2FreeInstance");
+    Callbacks cb = {logger, calloc, free, NULL, NULL};
+    C c = inst("c_host", 1, "", argv[2], &cb, 0, 0);
+    if (!c) { printf("instantiate failed\n"); return 3; }
+    VR alpha = (VR)atoi(argv[3]), mu = (VR)atoi(argv[4]);
+    double mu_value = atof(argv[5]), t = 0.0, value = 0.0;
+    setup(c, 0, 0.0, 0.0, 0, 0.0);
+    enter(c);
+    set(c, &mu, 1, &mu_value);
+    int s = leave(c);
+    printf("EXIT %d\n", s);
+    for (int i = 0; s == 0 && i < 200; ++i, t += 0.05) s = step(c, t, 0.05, 1);
+    get(c, &alpha, 1, &value);
+    printf("ALPHA %.17g\n", value);
+    printf("TERMINATE %d\n", terminate(c));
+    release(c);
+    return 0;
+}
+"""
+
+
+@pytest.mark.slow
+def test_non_python_importer_with_preloaded_libpython(fmu_dir, md, start, tmp_path):
+    """A C host needs LD_PRELOAD of libpython, PYTHONHOME (else the embedded interpreter may
+    take another Python's standard library from PATH) and PYTHONPATH to numpy and scipy."""
+    import shutil
+    import sysconfig
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    libdir, ldlib = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
+    libpython = Path(libdir or "", ldlib or "")
+    if not cc or not sysconfig.get_config_var("Py_ENABLE_SHARED") or not libpython.is_file():
+        pytest.skip("needs a C compiler and a shared libpython")
+    src = tmp_path / "host.c"
+    src.write_text(C_HOST)
+    exe = tmp_path / "host"
+    subprocess.run([cc, "-o", str(exe), str(src), "-ldl"], check=True, capture_output=True)
+    import numpy
+    import scipy
+
+    site = {str(Path(numpy.__file__).parents[1]), str(Path(scipy.__file__).parents[1])}
+    env = {
+        "LD_PRELOAD": str(libpython),
+        "PYTHONHOME": sys.base_prefix,
+        "PYTHONPATH": ":".join(sorted(site)),
+        "PATH": "/usr/bin:/bin",
+    }
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    lib = fmu_dir / "binaries" / "linux64" / "AeroelasticAirfoil.so"
+    uri = (fmu_dir / "resources").as_uri()
+
+    def run(mu):
+        return subprocess.run(
+            [str(exe), str(lib), uri, str(vr["alpha"]), str(vr["mu"]), repr(mu)],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=240,
+        )
+
+    ok = run(start["mu"])
+    assert ok.returncode == 0, (ok.returncode, ok.stdout, ok.stderr[-2000:])
+    assert "EXIT 0" in ok.stdout
+    alpha = float(ok.stdout.split("ALPHA ")[1].split()[0])
+    assert alpha == reference(start, 10.0, 0.05).alpha[-1]
+    bad = run(-1.0)
+    assert bad.returncode == 0, (bad.returncode, bad.stdout, bad.stderr[-2000:])
+    assert "EXIT 3" in bad.stdout and "invalid parameter: mu = -1" in bad.stdout
