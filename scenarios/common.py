@@ -147,7 +147,7 @@ class FmuRunner:
                 rows.append(self.outputs())
                 ts.append(t)
         self.t = t0 + n * dt
-        Y = np.array(rows)
+        Y = np.array(rows).reshape(len(rows), len(OUTPUTS))
         return Trajectory(np.array(ts), {name: Y[:, j] for j, name in enumerate(OUTPUTS)})
 
     def get_state(self):

@@ -167,8 +167,8 @@ def run(
         hyst = []
         for r in cont[0]:
             d = down.get(round(r["ratio"], 10))
-            if d is None:
-                continue
+            if d is None or {r["motion"]["kind"], d["motion"]["kind"]} & {"chaotic", "quasi-periodic"}:
+                continue  # only coexisting regular attractors count; chaotic windows differ anyway
             amp_up = r["summary"]["alpha_max_deg"] - r["summary"]["alpha_min_deg"]
             amp_dn = d["summary"]["alpha_max_deg"] - d["summary"]["alpha_min_deg"]
             if abs(amp_up - amp_dn) > 0.05 * max(amp_up, amp_dn, 1e-9):

@@ -61,18 +61,22 @@ def run(out="out/fig13", mode: str = "quick", workers: int = 2, scheduler=None, 
         curves.setdefault(eta, []).append((t.U / UL, amp, freq, r.diverged))
     write_csv(out / "eta_k_sweep.csv", table)
     above = {eta: [c for c in curves[eta] if c[0] > 1.0] for eta in ETAS}
+
+    def _rising(c):
+        a = np.array([(x[1], x[2]) for x in c], dtype=float)
+        return bool(len(a) > 1 and np.all(np.diff(a[:, 0]) > 0) and np.all(np.diff(a[:, 1]) > 0))
+
+    pairs_above = [
+        (c3, c50) for c3, c50 in zip(above[3.0], above[50.0], strict=True) if not (c3[3] or c50[3])
+    ]
     checks = {
         "freeplay_diverges_above_UL": all(c[3] for c in above[0.0]) if above[0.0] else None,
         "combined_bounded_above_UL": all(not c[3] for eta in (3.0, 50.0) for c in above[eta]),
-        "amplitude_falls_with_eta_k": bool(
-            np.all(
-                [
-                    a3 >= a50
-                    for (_, a3, _, d3), (_, a50, _, d50) in zip(curves[3.0], curves[50.0], strict=True)
-                    if not (d3 or d50) and np.isfinite(a3) and np.isfinite(a50) and a3 > 0.6
-                ]
-            )
-        ),
+        "amplitude_falls_with_eta_k_above_UL": bool(pairs_above)
+        and all(c3[1] > c50[1] for c3, c50 in pairs_above),
+        "frequency_falls_with_eta_k_above_UL": bool(pairs_above)
+        and all(c3[2] > c50[2] for c3, c50 in pairs_above),
+        "amplitude_and_frequency_rise_with_speed_above_UL": _rising(above[3.0]) and _rising(above[50.0]),
     }
     result = {
         "U_L": UL,

@@ -123,6 +123,8 @@ def run_point(task: PointTask, runner: FmuRunner | None = None) -> PointResult:
         runner.run(task.t_transient, task.dt, record_from=math.inf)
         tr = runner.run(task.t_end, task.dt)
     except Exception as exc:  # noqa: BLE001 - a divergent point is a result, not a crash
+        if "diverg" not in str(exc) and "FMICallException" not in type(exc).__name__:
+            raise
         return PointResult(
             task,
             np.array([]),

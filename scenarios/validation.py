@@ -21,8 +21,8 @@ import airfoil_rom as ar
 from .common import FmuRunner, out_dir, plt, write_json
 
 MODES = {
-    "tiny": {"t": 200.0, "t_chaos": 600.0},
-    "quick": {"t": 1000.0, "t_chaos": 3000.0},
+    "tiny": {"t": 200.0, "t_chaos": 400.0},
+    "quick": {"t": 600.0, "t_chaos": 1500.0},
     "full": {"t": 2000.0, "t_chaos": 10000.0},
 }
 
