@@ -1,7 +1,9 @@
 """Test configuration: a private lattice cache per test session unless one is given."""
 
 import os
+import sys
 import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,3 +29,18 @@ def lco_system(U_L):
 @pytest.fixture(scope="session")
 def alpha0() -> float:
     return float(np.radians(3.0))
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def fmu_path(tmp_path_factory) -> Path:
+    """The FMU, built once per test session (``build_fmu.build``) into a temporary folder."""
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
+    import build_fmu
+
+    path = build_fmu.build(tmp_path_factory.mktemp("fmu"), verbose=False)
+    os.environ["AIRFOIL_FMU"] = str(path)  # the scenario drivers (and their worker processes) use it
+    return path

@@ -74,11 +74,6 @@ FMI_ERROR = 3
 
 
 @pytest.fixture(scope="session")
-def fmu_path(tmp_path_factory) -> Path:
-    return build_fmu.build(tmp_path_factory.mktemp("fmu"), verbose=False)
-
-
-@pytest.fixture(scope="session")
 def fmu_dir(fmu_path, tmp_path_factory) -> Path:
     return Path(extract(str(fmu_path), tmp_path_factory.mktemp("fmu_extracted")))
 

@@ -61,6 +61,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ._blas import single_threaded_blas
 from .parameters import LatticeParams, PitchStiffness, RomParams, SectionParams, check_range
 from .reduction import AeroModel, full_aero_model, reduced_aero_model
 from .structure import linear_stiffness_matrix, mass_matrix, pitch_moment
@@ -203,6 +204,7 @@ class AeroelasticSystem:
         return {"l": l, "m": m, "cl": l / U**2, "cm": m / (2 * U**2), "Qh": -k * l, "Qa": k * m}
 
 
+@single_threaded_blas
 def aeroelastic_system(
     U: float,
     section: SectionParams | None = None,

@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._blas import single_threaded_blas
 from .aeroelastic import AeroelasticSystem
 from .parameters import check_range
 
@@ -175,6 +176,7 @@ class PiecewiseIntegrator:
         self._load_state(y0)
 
     # -- set-up -----------------------------------------------------------
+    @single_threaded_blas
     def _set_system(self, system: AeroelasticSystem) -> None:
         self.system = system
         st = system.stiffness

@@ -25,6 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ._blas import single_threaded_blas
 from .parameters import LatticeParams, RomParams
 from .vortex_lattice import LatticeBasis, lattice_basis
 
@@ -70,6 +71,7 @@ def static_correction(basis: LatticeBasis, R: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=32)
+@single_threaded_blas
 def _reduced(lat: LatticeParams, R: int, static: bool) -> AeroModel:
     basis = lattice_basis(lat)
     basis.check_mode_count(R)
@@ -94,6 +96,7 @@ def reduced_aero_model(lat: LatticeParams | None = None, rom: RomParams | None =
 
 
 @lru_cache(maxsize=8)
+@single_threaded_blas
 def _full(lat: LatticeParams) -> AeroModel:
     basis = lattice_basis(lat)
     nw = basis.n_wake

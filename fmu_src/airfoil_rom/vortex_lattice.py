@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg as sla
 
+from ._blas import single_threaded_blas
 from .cache import cache_key, cached_arrays, load_entry, store_entry
 from .parameters import LatticeParams
 
@@ -203,10 +204,12 @@ class LatticeBasis:
     origin: str = "built"
 
     @cached_property
+    @single_threaded_blas
     def P(self) -> np.ndarray:
         return np.linalg.inv(self.Ka)
 
     @cached_property
+    @single_threaded_blas
     def Ac_inv(self) -> np.ndarray:
         return np.linalg.inv(self.Ac)
 
@@ -243,6 +246,7 @@ class LatticeBasis:
 _ARRAY_FIELDS = ("log_map", "eigs", "Lam", "Psi", "PhiT", "second_of_pair", "discrete_eigs", "logm_error")
 
 
+@single_threaded_blas
 def _build_arrays(lat: LatticeParams) -> dict[str, np.ndarray]:
     d = discrete_matrices(lat)
     T = np.linalg.solve(d["Ad"], d["Bd"])
