@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test venv lint bench clean
+.PHONY: demo test venv lint bench clean fmu
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -17,11 +17,15 @@ $(STAMP): $(BIN)/python pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/airfoil-rom eigenvalues
+	$(BIN)/python build_fmu.py
 	$(BIN)/airfoil-rom flutter
-	$(BIN)/airfoil-rom lift --motion plunge --k 0.5
 	$(BIN)/airfoil-rom lift --motion pitch --k 1.0
-	$(BIN)/airfoil-rom simulate --speed-ratio 0.3 --tau-end 600
+	$(BIN)/airfoil-rom simulate --speed-ratio 0.3 --tau-end 1000
+	$(BIN)/python -m scenarios.run_all --out out
+	@echo "demo done: the report is out/report.md (figures and data beside it)"
+
+fmu: $(STAMP)
+	$(BIN)/python build_fmu.py
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
