@@ -550,7 +550,9 @@ def stage_resources(stage: Path, status_front: bool) -> dict:
     return info
 
 
-def compile_status_front(out_dir: Path, cc: str | None = None) -> Path:
+def compile_status_front(
+    out_dir: Path, cc: str | None = None, model_identifier: str = MODEL_IDENTIFIER, slave=None
+) -> Path:
     """Compile the status front into ``out_dir``; RuntimeError if that is not possible."""
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise RuntimeError(
@@ -559,10 +561,10 @@ def compile_status_front(out_dir: Path, cc: str | None = None) -> Path:
     cc = cc or os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         raise RuntimeError("no C compiler found (set $CC)")
-    slave = _slave_module()
+    slave = slave or _slave_module()
     src = out_dir / "status_front.c"
     src.write_text(STATUS_FRONT_SOURCE)
-    lib = out_dir / f"{MODEL_IDENTIFIER}.so"
+    lib = out_dir / f"{model_identifier}.so"
     # -z nodelete: like pythonfmu's library (which C++ unique symbols keep loaded), the front
     # stays loaded until the process exits, so its exit handler runs at exit, not at dlclose
     cmd = [
@@ -574,7 +576,7 @@ def compile_status_front(out_dir: Path, cc: str | None = None) -> Path:
         "-Wextra",
         "-fvisibility=hidden",
         "-Wl,-z,nodelete",
-        f'-DSHIM_INNER="{INNER_LIBRARY}"',
+        f'-DSHIM_INNER="{model_identifier}_pythonfmu.so"',
         f"-DSHIM_STATUS_VR={slave.STATUS_VR}u",
         f"-DSHIM_MESSAGE_VR={slave.MESSAGE_VR}u",
         "-o",
@@ -604,12 +606,12 @@ def _rewrite_zip(fmu: Path, replace: dict[str, bytes]) -> None:
     os.replace(tmp, fmu)
 
 
-def install_status_front(fmu: Path, front: Path) -> None:
-    """pythonfmu's Linux library becomes INNER_LIBRARY, the front takes its place."""
-    name = f"binaries/linux64/{MODEL_IDENTIFIER}.so"
+def install_status_front(fmu: Path, front: Path, model_identifier: str = MODEL_IDENTIFIER) -> None:
+    """pythonfmu's Linux library becomes <id>_pythonfmu.so, the front takes its place."""
+    name = f"binaries/linux64/{model_identifier}.so"
     with zipfile.ZipFile(fmu) as z:
         inner = z.read(name)
-    _rewrite_zip(fmu, {name: front.read_bytes(), f"binaries/linux64/{INNER_LIBRARY}": inner})
+    _rewrite_zip(fmu, {name: front.read_bytes(), f"binaries/linux64/{model_identifier}_pythonfmu.so": inner})
 
 
 def check_model_description(fmu: Path) -> list[str]:
@@ -708,6 +710,48 @@ def build(dest: str | os.PathLike = ROOT / "dist", status_front: bool = True, ve
     return target
 
 
+CONTROLLER_SCRIPT = SRC / "pitch_controller_fmu.py"
+CONTROLLER_IDENTIFIER = "PitchController"
+
+
+def build_controller(dest: str | os.PathLike = ROOT / "dist", verbose: bool = True) -> Path:
+    """Build ``PitchController.fmu`` (PD structural feedback, airfoil_rom bundled) into ``dest``."""
+    import importlib.util
+
+    from fmpy.validation import validate_fmu
+    from pythonfmu import FmuBuilder
+
+    dest = Path(dest)
+    target = dest if dest.suffix == ".fmu" else dest / f"{CONTROLLER_IDENTIFIER}.fmu"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    spec = importlib.util.spec_from_file_location("pitch_controller_fmu", CONTROLLER_SCRIPT)
+    slave = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(slave)
+    with tempfile.TemporaryDirectory(prefix="controller_fmu_build_") as tmp:
+        tmp = Path(tmp)
+        front = compile_status_front(tmp, model_identifier=CONTROLLER_IDENTIFIER, slave=slave)
+        stage = tmp / "stage"
+        shutil.copytree(PACKAGE, stage / "airfoil_rom", ignore=shutil.ignore_patterns("__pycache__"))
+        out = Path(
+            FmuBuilder.build_FMU(
+                CONTROLLER_SCRIPT,
+                dest=tmp / "out",
+                project_files=[stage / "airfoil_rom"],
+                needsExecutionTool=True,
+                canHandleVariableCommunicationStepSize=True,
+            )
+        )
+        install_status_front(out, front, CONTROLLER_IDENTIFIER)
+        problems = validate_fmu(str(out))
+        if problems:
+            raise RuntimeError("the controller FMU is not valid:\n  " + "\n  ".join(problems))
+        shutil.copyfile(out, target.with_name(target.name + ".part"))
+        os.replace(target.with_name(target.name + ".part"), target)
+    if verbose:
+        print(f"wrote {target} ({target.stat().st_size / 1024:.0f} KiB); validate_fmu: no problem")
+    return target
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument(
@@ -718,8 +762,12 @@ def main(argv=None) -> int:
         action="store_true",
         help="ship pythonfmu's binary alone (errors then surface as fmi2Discard or fmi2Fatal, not fmi2Error)",
     )
+    p.add_argument("--no-controller", action="store_true", help="do not build PitchController.fmu")
     args = p.parse_args(argv)
     build(args.dest, status_front=not args.no_status_front)
+    if not args.no_controller:
+        dest = Path(args.dest)
+        build_controller(dest.parent if dest.suffix == ".fmu" else dest)
     return 0
 
 

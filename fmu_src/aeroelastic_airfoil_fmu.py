@@ -190,6 +190,14 @@ INPUTS = {
         "pitch row of the right-hand side of Eq. 6), held over a communication "
         "step"
     ),
+    "gust": Var(
+        "vertical gust velocity w_g/U_inf, positive up, uniform over the chord "
+        "(long-wavelength form), added to the downwash of Eq. 33; held over a "
+        "communication step, so a change is a step: h and alpha stay continuous, "
+        "hdot, alphadot and the aerodynamic states jump by the sharp-edged gust's "
+        "impulsive load (the input derivative is removed by a change of state "
+        "variable; no input interpolation)"
+    ),
 }
 
 OUTPUTS = {
@@ -206,6 +214,8 @@ OUTPUTS = {
 }
 #: outputs that depend on the inputs at the same instant (through the state derivative)
 FEEDTHROUGH_OUTPUTS = ("lift", "moment", "Qh", "Qa")
+#: outputs that the gust input changes at once (the state offset y = y_hat + T_g gust)
+GUST_FEEDTHROUGH = ("hdot", "alphadot")
 #: initial value of each structural output: the parameter it equals
 INITIAL_FROM = {"h": "h0", "alpha": "alpha0", "hdot": "hdot0", "alphadot": "alphadot0"}
 
@@ -352,7 +362,7 @@ class AeroelasticAirfoil(Fmi2Slave):
             adapter = self._library()
             defaults = adapter.parameter_defaults()
         values = {name: defaults[name] for name in PARAMETERS}
-        values.update(force_ext=0.0, moment_ext=0.0)
+        values.update(force_ext=0.0, moment_ext=0.0, gust=0.0)
         return values
 
     def _register_all(self) -> None:
@@ -431,12 +441,16 @@ class AeroelasticAirfoil(Fmi2Slave):
         outputs = SubElement(structure, "Outputs")
         for name in OUTPUTS:
             deps = inputs if name in FEEDTHROUGH_OUTPUTS else ""
+            if name in GUST_FEEDTHROUGH:
+                deps = str(index["gust"])
             SubElement(outputs, "Unknown", index=str(index[name]), dependencies=deps)
         initial = SubElement(structure, "InitialUnknowns")
         load_deps = [index[n] for n in PARAMETERS if n != "max_step"] + [index[n] for n in INPUTS]
         for name in OUTPUTS:
             if name in INITIAL_FROM:
                 deps = str(index[INITIAL_FROM[name]])
+                if name in GUST_FEEDTHROUGH:
+                    deps = " ".join(str(i) for i in sorted((index[INITIAL_FROM[name]], index["gust"])))
             else:
                 deps = " ".join(str(i) for i in sorted(load_deps))
             SubElement(initial, "Unknown", index=str(index[name]), dependencies=deps)
@@ -504,7 +518,7 @@ class AeroelasticAirfoil(Fmi2Slave):
         else:
             adapter = self._library()
             session = adapter.CoSimSession(values, self._search_dirs(), t0=self._start_time)
-        session.set_inputs(self._values["force_ext"], self._values["moment_ext"])
+        session.set_inputs(self._values["force_ext"], self._values["moment_ext"], self._values["gust"])
         return session
 
     def do_step(self, current_time, step_size):
@@ -562,7 +576,7 @@ class AeroelasticAirfoil(Fmi2Slave):
                 adapter.CoSimSession(values, self._search_dirs(), t0=self._start_time),
             )
         pre = self._pre_session[1]
-        pre.set_inputs(self._values["force_ext"], self._values["moment_ext"])
+        pre.set_inputs(self._values["force_ext"], self._values["moment_ext"], self._values["gust"])
         return pre.outputs()[name]
 
     def _get(self, vrs, kind, convert, bad):
@@ -619,7 +633,9 @@ class AeroelasticAirfoil(Fmi2Slave):
                 return
             self._values[name] = value
             if self._session is not None:
-                self._session.set_inputs(self._values["force_ext"], self._values["moment_ext"])
+                self._session.set_inputs(
+                    self._values["force_ext"], self._values["moment_ext"], self._values["gust"]
+                )
             return
         if self._phase in ("instantiated", "initialization") or self._session is None:
             self._values[name] = value  # validated at exitInitializationMode

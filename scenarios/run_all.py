@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from . import (
+    coupling,
     fig04_eigenvalues,
     fig05_lift,
     fig06_flutter,
@@ -60,6 +61,7 @@ def run(out="out", mode: str = "quick", workers: int = 2, scheduler=None) -> Pat
     )
     R["fig13"] = fig13_eta_k.run(out / "fig13", mode=mode, workers=workers, scheduler=scheduler, plot=True)
     R["validation"] = validation.run(out / "validation", mode=mode, plot=True)
+    R["coupling"] = coupling.run(out / "coupling", mode=mode, plot=True)
     elapsed = time.time() - t0
     write_json(out / "results.json", R)
 
@@ -236,6 +238,36 @@ def run(out="out", mode: str = "quick", workers: int = 2, scheduler=None) -> Pat
             + " |"
         )
     L += ["", "![](validation/validation_0.3.png)", "", "![](validation/validation_0.5.png)", ""]
+    c = R["coupling"]
+    L += [
+        "## Coupling: airfoil FMU + PitchController FMU (fmpy and libcosim masters)",
+        "",
+        f"PD pitch feedback, gains {c['gains']}, communication step {c['dt']}.",
+        "",
+        "| quantity | value |",
+        "|---|---|",
+        f"| open-loop U_L | {c['U_L_open_loop']:.6f} |",
+        f"| closed-loop U_F, continuous root locus (library) | {c['U_F_closed_loop_root_locus']:.6f} |",
+        f"| closed-loop U_F, sampled loop of step dt (library) | {c['U_F_closed_loop_sampled_dt']:.6f} |",
+        f"| closed-loop U_F from the fmpy co-simulation | {c['U_F_closed_loop_cosim']:.6f} "
+        f"({100 * c['cosim_vs_sampled_root_locus']:+.2e} % vs sampled, "
+        f"{100 * c['cosim_vs_continuous_root_locus']:+.3f} % vs continuous) |",
+        f"| growth rate at 1.1 U_L, open / closed loop | {c['at_1.1_U_L']['open_loop_growth_rate']:+.4f} / "
+        f"{c['at_1.1_U_L']['closed_loop_growth_rate']:+.4f} |",
+        f"| LCO pitch amplitude at U/U_L = 0.5, open / closed loop [deg] | "
+        f"{c['lco_0.5']['open_loop']['alpha_amplitude_deg']:.4f} / "
+        f"{c['lco_0.5']['closed_loop']['alpha_amplitude_deg']:.2e} |",
+        f"| libcosim vs fmpy Jacobi loop, max alpha difference [deg] | "
+        f"{c.get('libcosim_vs_fmpy_jacobi_max_alpha_difference_deg', float('nan')):.2e} |",
+        f"| libcosim vs fmpy Gauss-Seidel loop (one step less delay) [deg] | "
+        f"{c.get('libcosim_vs_fmpy_gauss-seidel_max_alpha_difference_deg', float('nan')):.3f} |",
+        f"| gust step, FMU vs state-space export: alpha / lift relative error | "
+        f"{c['gust_step_fmu_vs_statespace']['alpha_rel_error']:.1e} / "
+        f"{c['gust_step_fmu_vs_statespace']['lift_rel_error']:.1e} |",
+        "",
+        "![](coupling/coupling.png)",
+        "",
+    ]
     path = out / "report.md"
     path.write_text("\n".join(L))
     return path

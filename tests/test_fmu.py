@@ -217,7 +217,7 @@ def test_build_validates_and_describes_every_variable(fmu_path, md, U_L):
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
 
     v = {x.name: x for x in md.modelVariables}
-    assert set(v) == set(PARAMETERS) | {"force_ext", "moment_ext"} | set(OUTPUTS)
+    assert set(v) == set(PARAMETERS) | {"force_ext", "moment_ext", "gust"} | set(OUTPUTS)
     for x in md.modelVariables:
         assert x.description, x.name
         if x.type == "Real":
@@ -235,7 +235,7 @@ def test_build_validates_and_describes_every_variable(fmu_path, md, U_L):
         assert v[name].variability == ("tunable" if name == "U" else "fixed")
     assert v["n_modes"].type == v["n_chord"].type == v["n_wake"].type == "Integer"
     assert v["static_correction"].type == "Boolean"
-    for name in ("force_ext", "moment_ext"):
+    for name in ("force_ext", "moment_ext", "gust"):
         assert v[name].causality == "input" and float(v[name].start) == 0.0
     # defaults: the paper's case, U = 0.3 U_L computed at build time
     assert float(v["U"].start) == pytest.approx(0.3 * U_L, rel=1e-12)
@@ -244,12 +244,15 @@ def test_build_validates_and_describes_every_variable(fmu_path, md, U_L):
     assert float(v["eta_k"].start) == 3.0 and float(v["mu"].start) == 100.0
     assert float(v["max_step"].start) == ar.DEFAULT_STEP
 
-    # ModelStructure: outputs; the loads feed through the inputs, the motion does not
+    # ModelStructure: outputs; the loads feed through the inputs, h and alpha do not, and the
+    # rates through the gust (its step changes them at once: y = y_hat + T_g gust)
     outs = {u.variable.name: u for u in md.outputs}
     assert list(outs) == list(OUTPUTS)
-    inputs = {v["force_ext"], v["moment_ext"]}
-    for name in ("h", "alpha", "hdot", "alphadot"):
+    inputs = {v["force_ext"], v["moment_ext"], v["gust"]}
+    for name in ("h", "alpha"):
         assert outs[name].dependencies == []
+    for name in ("hdot", "alphadot"):
+        assert outs[name].dependencies == [v["gust"]]
     for name in ("lift", "moment", "Qh", "Qa"):
         assert set(outs[name].dependencies) == inputs
     initial = {u.variable.name: u for u in md.initialUnknowns}

@@ -144,3 +144,28 @@ def test_inputs_enter_as_generalised_forces(U_L):
     res = ar.simulate(s, np.zeros(s.n), 3000.0, dt_out=10.0, moment_ext=1e-3)
     y_static = -np.linalg.solve(s.A_lin, s.B_in @ np.array([0.0, 1e-3]))
     assert np.allclose(res.y[-1], y_static, rtol=1e-6, atol=1e-10)
+
+
+def test_fast_derivative_matches_the_system_in_every_region(lco_system):
+    s = lco_system
+    it = ar.PiecewiseIntegrator(s, _y0(s))
+    it.set_inputs(1e-3, -2e-3, 0.01)
+    seen = set()
+    for _ in range(400):
+        it.advance(0.25)
+        seen.add(it.region)
+        ref = s.derivative(it.y, 1e-3, -2e-3, 0.01)
+        assert np.abs(it.derivative() - ref).max() <= 1e-12 * np.abs(ref).max()
+    assert seen == {-1, 0, 1}
+
+
+def test_loads_rows_equal_the_circulation_formula(lco_system):
+    s = lco_system
+    rng = np.random.default_rng(3)
+    y, yd, g = rng.normal(size=s.n), rng.normal(size=s.n), 0.3
+    Ga, Gd = s.circulation(y, yd)
+    Ga = Ga + s.Ga_g * g
+    l = s.U * Ga @ s.F1 + Gd @ s.F2
+    m = s.U * Ga @ s.G1 + Gd @ s.G2
+    L = s.loads(y, yd, g)
+    assert L["l"] == pytest.approx(l, rel=1e-12) and L["m"] == pytest.approx(m, rel=1e-12)

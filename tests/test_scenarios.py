@@ -125,3 +125,27 @@ def test_sweep_is_identical_in_process_pool_and_dask_local_cluster():
     dask = common.sweep(_summary, tasks, workers=2, scheduler="local", progress=False)
     assert serial == pool == dask  # one FMU per worker, reset between points: bit-identical
     assert all(math.isfinite(a) for a, _ in serial)
+
+
+def test_coupling_tiny(tmp_path, tmp_path_factory):
+    import os
+
+    sys.path.insert(0, str(ROOT))
+    import build_fmu
+
+    ctl = build_fmu.build_controller(tmp_path_factory.mktemp("ctl"), verbose=False)
+    os.environ["AIRFOIL_CONTROLLER_FMU"] = str(ctl)
+    from scenarios import coupling
+
+    r = coupling.run(tmp_path, mode="tiny", plot=True)
+    # (a) stable above the open-loop U_L, and the co-simulated flutter speed is the sampled loop's
+    assert r["at_1.1_U_L"]["open_loop_growth_rate"] > 0 > r["at_1.1_U_L"]["closed_loop_growth_rate"]
+    assert abs(r["cosim_vs_sampled_root_locus"]) < 1e-4
+    assert abs(r["cosim_vs_continuous_root_locus"]) < 2e-3  # O(dt) sampling effect at dt = 0.05
+    # (b) the LCO at U/U_L = 0.5 is reduced
+    assert r["lco_0.5"]["reduction"] > 0.5
+    # libcosim as master equals the fmpy Jacobi loop
+    assert r["libcosim_vs_fmpy_jacobi_max_alpha_difference_deg"] < 1e-8
+    # (c) the FMU's gust step equals the state-space export
+    assert r["gust_step_fmu_vs_statespace"]["alpha_rel_error"] < 1e-8
+    assert r["gust_step_fmu_vs_statespace"]["lift_rel_error"] < 1e-8

@@ -193,15 +193,24 @@ class AeroelasticSystem:
         generalised forces ``Qh`` = -l/(pi mu r^2), ``Qa`` = m/(pi mu r^2) of Eq. (6).
         ``gust`` (scalar or per sample) is the gust g = w_g/U_inf, held constant.
         """
-        y = np.asarray(y, dtype=float)
-        ydot = np.asarray(ydot, dtype=float)
-        Ga = y @ self.Ga_y.T + ydot @ self.Ga_yd.T + np.multiply.outer(np.asarray(gust, float), self.Ga_g)
-        Gd = y @ self.Gd_y.T + ydot @ self.Gd_yd.T
+        Ly, Lyd, Lg = self._load_rows
+        lm = np.asarray(y, dtype=float) @ Ly + np.asarray(ydot, dtype=float) @ Lyd
+        lm = lm + np.multiply.outer(np.asarray(gust, dtype=float), Lg)
+        l, m = lm[..., 0], lm[..., 1]
         U = self.U
-        l = U * Ga @ self.F1 + Gd @ self.F2
-        m = U * Ga @ self.G1 + Gd @ self.G2
         k = 1.0 / (np.pi * self.section.mu * self.section.r_alpha**2)
         return {"l": l, "m": m, "cl": l / U**2, "cm": m / (2 * U**2), "Qh": -k * l, "Qa": k * m}
+
+    @cached_property
+    def _load_rows(self):
+        """(n, 2), (n, 2), (2,): [l, m] = y @ Ly + y' @ Lyd + g Lg, the loads of Eq. (30) as rows."""
+        U = self.U
+        FG1 = np.column_stack([self.F1, self.G1])
+        FG2 = np.column_stack([self.F2, self.G2])
+        Ly = U * self.Ga_y.T @ FG1 + self.Gd_y.T @ FG2
+        Lyd = U * self.Ga_yd.T @ FG1 + self.Gd_yd.T @ FG2
+        Lg = U * self.Ga_g @ FG1
+        return Ly, Lyd, Lg
 
 
 @single_threaded_blas

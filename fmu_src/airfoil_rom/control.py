@@ -8,10 +8,11 @@ writes the external pitch moment of Eq. (6) (M/k_alpha, nose up):
 clipped to +-limit. With the linear spring (alpha_s = eta_k = 0) and no
 clipping, the closed loop is x' = (A - b_M K) x with b_M the moment column of
 B_in. In a co-simulation with communication step dt the controller output is
-held over each step (the controller is static, so Jacobi and Gauss-Seidel
-orderings coincide): the loop is the sampled-data system
+held over each step; with a Gauss-Seidel ordering (the plant's outputs at t_k
+go to the controller before its command is read) the loop is the sampled-data system
 x_{k+1} = (Phi - Gamma K) x_k with Phi = exp(A dt), Gamma = int_0^dt exp(A s) ds b_M,
-whose flutter speed tends to the continuous one as dt -> 0.
+whose flutter speed tends to the continuous one as dt -> 0. (A Jacobi master,
+libcosim's, delays the command by one more step.)
 """
 
 from __future__ import annotations

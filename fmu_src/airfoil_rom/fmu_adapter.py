@@ -289,11 +289,12 @@ class CoSimSession:
         return dict(self._values, U=self.system.U)
 
     # -- inputs ---------------------------------------------------------------
-    def set_inputs(self, force_ext: float, moment_ext: float) -> None:
-        """External generalised forces (Eq. 6), held until changed."""
+    def set_inputs(self, force_ext: float, moment_ext: float, gust: float = 0.0) -> None:
+        """External generalised forces (Eq. 6) and the gust w_g/U_inf, held until changed."""
         force_ext = check_finite("force_ext", force_ext)
         moment_ext = check_finite("moment_ext", moment_ext)
-        self.integrator.set_inputs(force_ext, moment_ext)
+        gust = check_finite("gust", gust)
+        self.integrator.set_inputs(force_ext, moment_ext, gust)
         self._outputs = None
 
     def set_speed(self, U: float) -> None:
@@ -320,7 +321,7 @@ class CoSimSession:
         if self._outputs is None:
             integ, s = self.integrator, self.system
             y = integ.y
-            loads = s.loads(y, integ.derivative(y))
+            loads = s.loads(y, integ.derivative(), integ.gust)
             self._outputs = {
                 "h": float(y[s.i_h]),
                 "alpha": float(y[s.i_alpha]),

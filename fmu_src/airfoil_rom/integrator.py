@@ -189,13 +189,7 @@ class PiecewiseIntegrator:
         for key, A in ((0, system.A0), (1, system.A_lin)):
             if key == 0 and self.single_region:
                 continue
-            D, V = np.linalg.eig(A)
-            Vinv = np.linalg.inv(V)
-            if np.linalg.cond(V) > 1e12:
-                raise RuntimeError(
-                    "the state matrix is too close to defective for the exponential integrator "
-                    f"(cond(V) = {np.linalg.cond(V):.2e}) at U = {system.U:g}"
-                )
+            D, V, Vinv = _half_eigenbasis(A, system.U)
             regions[key] = _Region(
                 D=D,
                 V=V,
@@ -547,9 +541,43 @@ class PiecewiseIntegrator:
             )
 
     def derivative(self, y: np.ndarray | None = None) -> np.ndarray:
-        """y' at the current (or given) state, with the current inputs."""
-        y = self.y if y is None else y
-        return self.system.derivative(y, self.force_ext, self.moment_ext, self.gust)
+        """y' at the current (or given physical) state, with the current inputs held.
+
+        For the current state it is evaluated in the region's eigen-coordinates,
+        z' = D z + V^-1 (e g(alpha) + constant forcing), at the cost of one mat-vec.
+        """
+        if y is not None:
+            return self.system.derivative(y, self.force_ext, self.moment_ext, self.gust)
+        reg = self._region_data(self.region)
+        alpha = float((reg.c_a @ self.z).real)
+        zdot = reg.D * self.z + reg.e_t * self._g(alpha, self.region) + self._const_hat(self.region)
+        return (reg.V @ zdot).real
+
+
+def _half_eigenbasis(A: np.ndarray, U: float):
+    """Eigen-coordinates of a real matrix with one coordinate per real mode or conjugate pair.
+
+    With A = V diag(D) V^-1, a real state has z_j* = conj(z_j) for conjugate
+    pairs; keeping only the +Im member (and the real modes) and folding the
+    factor 2 into V gives y = Re(V_half z_half) exactly. Keeping both members
+    instead would carry a spurious component (z_j* != conj(z_j)) that Re(V z)
+    does not see: roundoff feeds it, an open-loop unstable mode (above U_L, or
+    a stabilising feedback closed through the inputs) amplifies it, and it
+    finally pollutes the state. Half the coordinates, half the work.
+    """
+    D, V = np.linalg.eig(A)
+    cond = np.linalg.cond(V)
+    if cond > 1e12:
+        raise RuntimeError(
+            "the state matrix is too close to defective for the exponential integrator "
+            f"(cond(V) = {cond:.2e}) at U = {U:g}"
+        )
+    Vinv = np.linalg.inv(V)
+    keep = D.imag >= 0
+    if np.count_nonzero(D.imag > 0) != np.count_nonzero(D.imag < 0):
+        raise RuntimeError("eigenvalues of a real matrix not in conjugate pairs")
+    w = np.where(D.imag[keep] > 0, 2.0, 1.0)
+    return D[keep], V[:, keep] * w, Vinv[keep]
 
 
 def _hermite_value(S0, S1, d0, d1, t):

@@ -1,0 +1,376 @@
+"""Coupling: the airfoil FMU in closed loop with the PitchController FMU, with fmpy and libcosim as masters.
+
+Masters
+-------
+* fmpy, Gauss-Seidel (the default): both FMUs through ``FMU2Slave``, fixed
+  communication step dt. At each communication point t_k the airfoil's
+  outputs (h, alpha, hdot, alphadot) are written to the controller, its fresh
+  output ``moment_ext`` is read and written to the airfoil, and both are
+  stepped from t_k to t_k + dt: the moment held over the step is computed from
+  the state at t_k - the sampled-data loop x_{k+1} = (Phi - Gamma K) x_k of
+  :mod:`airfoil_rom.control`.
+* fmpy, Jacobi: all outputs are read first, then all inputs written, so the
+  moment applied over [t_k, t_k + dt] was computed from the state at t_{k-1}
+  (at k = 0 from t_0): one step more delay. This is what libcosim's fixed-step
+  algorithm does (its initial transfer makes the first command consistent).
+* libcosim (libcosimpy): the same two FMUs with the connections
+  airfoil.{h, alpha, hdot, alphadot} -> controller, controller.moment_ext ->
+  airfoil.moment_ext, its fixed-step algorithm (run in a subprocess: libcosim
+  loads the FMUs into its own process state). It is compared with the fmpy
+  Jacobi loop (equal to rounding) and with the Gauss-Seidel loop.
+
+Shown
+-----
+(a) above the open-loop U_L the closed loop is stable; the closed-loop flutter
+    speed from the co-simulation (growth rates of the linear response at speeds
+    around it, interpolated to zero) against the library's closed-loop root
+    locus, continuous and for the sampled loop of step dt;
+(b) the LCO amplitude at U/U_L = 0.5 with and without the controller;
+(c) a gust step through the airfoil FMU against the linear state-space export.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+
+import airfoil_rom as ar
+from airfoil_rom.control import PDGains, closed_loop_flutter_speed, sampled_closed_loop_flutter_speed
+from airfoil_rom.statespace import linear_state_space
+
+from .common import ROOT, FmuRunner, ensure_fmu, out_dir, plt, write_csv, write_json
+
+CONTROLLER = ROOT / "dist" / "PitchController.fmu"
+MEASURED = ("h", "alpha", "hdot", "alphadot")
+
+
+def ensure_controller(path=None) -> Path:
+    import os
+
+    p = Path(path or os.environ.get("AIRFOIL_CONTROLLER_FMU", CONTROLLER))
+    if not p.exists():
+        sys.path.insert(0, str(ROOT))
+        import build_fmu
+
+        build_fmu.build_controller(p.parent, verbose=False)
+    return p
+
+
+class ControllerRunner:
+    """The PitchController FMU through fmpy's FMU2Slave."""
+
+    def __init__(self, path=None, instance_name="controller"):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        path = ensure_controller(path)
+        md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=extract(str(path)),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
+        self.fmu.instantiate()
+        self.used = False
+
+    def start(self, gains: PDGains):
+        if self.used:
+            self.fmu.reset()
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        names = ("k_h", "k_alpha", "k_hdot", "k_alphadot", "limit")
+        self.fmu.setReal([self.vr[n] for n in names], [float(getattr(gains, n)) for n in names])
+        self.fmu.exitInitializationMode()
+        self.used = True
+        self._in = [self.vr[n] for n in MEASURED]
+        self._out = [self.vr["moment_ext"]]
+
+    def command(self, measured) -> float:
+        self.fmu.setReal(self._in, list(measured))
+        return self.fmu.getReal(self._out)[0]
+
+    def step(self, t, dt):
+        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def cosim_fmpy(
+    plant: FmuRunner,
+    ctrl: ControllerRunner | None,
+    params: dict,
+    gains: PDGains,
+    t_end: float,
+    dt: float,
+    scheme: str = "gauss-seidel",
+) -> dict:
+    """The fmpy master loop; returns time histories.
+
+    ``scheme="gauss-seidel"``: at t_k the plant's outputs go to the controller
+    first and its fresh command is applied over [t_k, t_k + dt] (see the module
+    docstring). ``scheme="jacobi"``: all outputs are read first and then all
+    inputs written, so the command applied over [t_k, t_k + dt] is the one the
+    controller computed from the plant's outputs at t_{k-1}
+    (at k = 0 from those at t_0, as libcosim's initial transfer does): the
+    algorithm of libcosim's fixed-step master, one step of extra delay.
+    """
+    if scheme not in ("gauss-seidel", "jacobi"):
+        raise ValueError(f"scheme must be 'gauss-seidel' or 'jacobi', got {scheme!r}")
+    plant.start(params)
+    if ctrl is not None:
+        ctrl.start(gains)
+    vr_meas = [plant.vr(n) for n in MEASURED]
+    vr_m = [plant.vr("moment_ext")]
+    from fmpy.fmi1 import FMICallException
+
+    n = int(round(t_end / dt))
+    out = np.empty((n + 1, 5))
+    diverged = False
+    m_prev = None
+    for k in range(n + 1):
+        meas = plant.fmu.getReal(vr_meas)
+        if ctrl is None:
+            m = 0.0
+        elif scheme == "gauss-seidel":
+            m = ctrl.command(meas)
+        else:
+            fresh = ctrl.command(meas)
+            m, m_prev = (fresh if m_prev is None else m_prev), fresh
+        out[k, :4], out[k, 4] = meas, m
+        if k == n:
+            break
+        plant.fmu.setReal(vr_m, [m])
+        t = k * dt
+        try:
+            plant.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+        except FMICallException:  # the plant reached its divergence bound: keep the record so far
+            diverged = True
+            out = out[: k + 1]
+            break
+        if ctrl is not None:
+            ctrl.step(t, dt)
+    rec = {name: out[:, j] for j, name in enumerate((*MEASURED, "moment_ext"))}
+    return {"t": dt * np.arange(out.shape[0]), "diverged": diverged, **rec}
+
+
+LIBCOSIM_SCRIPT = textwrap.dedent("""
+    import json, sys
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    a = json.loads(sys.argv[1])
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_step_size(int(round(a["dt"] * 1e9)))
+    p = ex.add_local_slave(CosimLocalSlave(fmu_path=a["plant"], instance_name="airfoil"))
+    c = ex.add_local_slave(CosimLocalSlave(fmu_path=a["controller"], instance_name="controller"))
+    rp = {v.name.decode(): v.reference for v in ex.slave_variables(p)}
+    rc = {v.name.decode(): v.reference for v in ex.slave_variables(c)}
+    for k, v in a["plant_params"].items():
+        ex.real_initial_value(p, rp[k], float(v))
+    for k, v in a["gains"].items():
+        ex.real_initial_value(c, rc[k], float(v))
+    for name in ("h", "alpha", "hdot", "alphadot"):
+        ex.connect_real_variables(p, rp[name], c, rc[name])
+    ex.connect_real_variables(c, rc["moment_ext"], p, rp["moment_ext"])
+    obs = CosimObserver.create_time_series()
+    ex.add_observer(obs)
+    for name in ("alpha", "h"):
+        obs.start_time_series(p, rp[name], CosimVariableType.REAL)
+    assert ex.step(a["n"])
+    out = {}
+    for name in ("alpha", "h"):
+        _, steps, values = obs.time_series_real_samples(p, rp[name], from_step=0, sample_count=a["n"] + 1)
+        out[name] = [list(steps), list(values)]
+    print("RESULT" + json.dumps(out))
+""")
+
+
+def cosim_libcosim(plant_path, ctrl_path, params: dict, gains: PDGains, t_end: float, dt: float) -> dict:
+    """The same loop with libcosim as master (libcosimpy, in a subprocess)."""
+    arg = {
+        "plant": str(plant_path),
+        "controller": str(ctrl_path),
+        "dt": dt,
+        "n": int(round(t_end / dt)),
+        "plant_params": params,
+        "gains": {n: getattr(gains, n) for n in ("k_h", "k_alpha", "k_hdot", "k_alphadot", "limit")},
+    }
+    proc = subprocess.run(
+        [sys.executable, "-c", LIBCOSIM_SCRIPT, json.dumps(arg)], capture_output=True, text=True, timeout=600
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"libcosim run failed: {proc.stderr[-2000:]}")
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("RESULT"))
+    res = json.loads(line[len("RESULT") :])
+    steps = np.array(res["alpha"][0], dtype=int)
+    return {"step": steps, "alpha": np.array(res["alpha"][1]), "h": np.array(res["h"][1])}
+
+
+def growth_rate(t, x) -> float:
+    """Exponential growth rate of an oscillation from a least-squares fit of log|peaks|."""
+    xd = np.gradient(x, t)
+    tm, xm, tn, xn = ar.local_extrema(t, x, xd)
+    tt = np.concatenate([tm, tn])
+    aa = np.abs(np.concatenate([xm, xn]))
+    keep = (tt > t[-1] * 0.2) & (aa > 0)
+    if keep.sum() < 4:
+        raise RuntimeError("too few peaks to fit a growth rate")
+    return float(np.polyfit(tt[keep], np.log(aa[keep]), 1)[0])
+
+
+MODES = {
+    "tiny": {"t_lin": 300.0, "t_lco": 800.0, "n_speeds": 3},
+    "quick": {"t_lin": 600.0, "t_lco": 2000.0, "n_speeds": 4},
+    "full": {"t_lin": 1500.0, "t_lco": 4000.0, "n_speeds": 6},
+}
+
+
+def run(
+    out="out/coupling",
+    mode: str = "quick",
+    dt: float = 0.05,
+    gains: PDGains | None = None,
+    plot: bool = False,
+    libcosim: bool = True,
+) -> dict:
+    cfg = MODES[mode]
+    out = out_dir(out)
+    gains = gains or PDGains()
+    UL = ar.flutter_speed().speed
+    UF_cont = closed_loop_flutter_speed(gains)
+    UF_samp = sampled_closed_loop_flutter_speed(gains, dt)
+    plant_path, ctrl_path = ensure_fmu(), ensure_controller()
+    plant = FmuRunner(plant_path, instance_name="plant")
+    ctrl = ControllerRunner(ctrl_path)
+    # linear runs start from a small pitch so that growing ones stay far from the FMU's bound
+    lin = {"alpha_s": 0.0, "eta_k": 0.0, "alpha0": 1e-3}
+    result = {
+        "U_L_open_loop": UL,
+        "gains": gains.__dict__,
+        "dt": dt,
+        "U_F_closed_loop_root_locus": UF_cont,
+        "U_F_closed_loop_sampled_dt": UF_samp,
+    }
+    try:
+        # (a) stability above U_L, open vs closed loop (linear)
+        U_a = 1.1 * UL
+        ol = cosim_fmpy(plant, None, {"U": U_a, **lin}, gains, cfg["t_lin"], dt)
+        ol_rate = growth_rate(ol["t"], ol["alpha"])
+        cl = cosim_fmpy(plant, ctrl, {"U": U_a, **lin}, gains, cfg["t_lin"], dt)
+        cl_rate = growth_rate(cl["t"], cl["alpha"])
+        result["at_1.1_U_L"] = {
+            "open_loop_growth_rate": ol_rate,
+            "closed_loop_growth_rate": cl_rate,
+            "open_loop_diverged": ol["diverged"],
+            "closed_loop_diverged": cl["diverged"],
+        }
+        # closed-loop flutter speed from co-simulations
+        speeds = UF_samp * np.linspace(0.97, 1.03, cfg["n_speeds"])
+        rates = []
+        for U in speeds:
+            r = cosim_fmpy(plant, ctrl, {"U": U, **lin}, gains, cfg["t_lin"], dt)
+            rates.append(growth_rate(r["t"], r["alpha"]))
+        rates = np.array(rates)
+        i = int(np.flatnonzero(np.diff(np.sign(rates)) > 0)[0])
+        UF_cosim = float(speeds[i] - rates[i] * (speeds[i + 1] - speeds[i]) / (rates[i + 1] - rates[i]))
+        result["U_F_closed_loop_cosim"] = UF_cosim
+        result["cosim_vs_sampled_root_locus"] = UF_cosim / UF_samp - 1
+        result["cosim_vs_continuous_root_locus"] = UF_cosim / UF_cont - 1
+        write_csv(out / "closed_loop_growth.csv", {"U": speeds, "growth_rate": rates})
+        # (b) LCO at U/U_L = 0.5 (alpha_s = 0.5 deg, eta_k = 3)
+        U_b = 0.5 * UL
+        lco = {}
+        for name, c in (("open_loop", None), ("closed_loop", ctrl)):
+            r = cosim_fmpy(plant, c, {"U": U_b}, gains, cfg["t_lco"], dt)
+            m = r["t"] >= cfg["t_lco"] / 2
+            lco[name] = {
+                "alpha_amplitude_deg": float(np.degrees(np.ptp(r["alpha"][m])) / 2),
+                "h_amplitude": float(np.ptp(r["h"][m]) / 2),
+                "trajectory": r,
+            }
+        result["lco_0.5"] = {
+            k: {kk: vv for kk, vv in v.items() if kk != "trajectory"} for k, v in lco.items()
+        }
+        result["lco_0.5"]["reduction"] = (
+            1 - lco["closed_loop"]["alpha_amplitude_deg"] / lco["open_loop"]["alpha_amplitude_deg"]
+        )
+        # libcosim as the second master
+        if libcosim:
+            lc = cosim_libcosim(plant_path, ctrl_path, {"U": U_b}, gains, 200.0, dt)
+            for scheme in ("jacobi", "gauss-seidel"):
+                ref = cosim_fmpy(plant, ctrl, {"U": U_b}, gains, 200.0, dt, scheme=scheme)
+                got = ref["alpha"][lc["step"]]
+                result[f"libcosim_vs_fmpy_{scheme}_max_alpha_difference_deg"] = float(
+                    np.degrees(np.abs(lc["alpha"] - got).max())
+                )
+        # (c) gust step through the FMU against the state-space export (linear, open loop)
+        U_c = 0.5 * UL
+        ss = linear_state_space(U_c)
+        g = 0.01
+        plant.start({"U": U_c, **lin, "alpha0": 0.0})  # from rest
+        plant.set_inputs(gust=g)
+        tr = plant.run(60.0, 0.5)
+        ref = ss.step_response(tr.t[1:], 2, g)
+        err_a = np.abs(tr["alpha"][1:] - ref[:, 1]).max() / np.abs(ref[:, 1]).max()
+        err_l = np.abs(tr["lift"][1:] - ref[:, 2]).max() / np.abs(ref[:, 2]).max()
+        result["gust_step_fmu_vs_statespace"] = {
+            "alpha_rel_error": float(err_a),
+            "lift_rel_error": float(err_l),
+        }
+    finally:
+        plant.close()
+        ctrl.close()
+    write_json(out / "coupling.json", result)
+    if plot:
+        fig, ax = plt.subplots(1, 3, figsize=(14, 4))
+        ax[0].plot(speeds, rates, "o-")
+        ax[0].axhline(0, color="k", lw=0.5)
+        for U, lab, st in (
+            (UF_cont, "root locus", "--"),
+            (UF_samp, f"sampled dt={dt}", ":"),
+            (UF_cosim, "co-simulation", "-"),
+        ):
+            ax[0].axvline(U, ls=st, color="r", lw=0.8, label=f"{lab} {U:.4f}")
+        ax[0].set(xlabel="U", ylabel="growth rate of alpha", title="closed-loop flutter (linear)")
+        ax[0].legend(fontsize=7)
+        for name, st in (("open_loop", "-"), ("closed_loop", "-")):
+            r = lco[name]["trajectory"]
+            m = r["t"] >= r["t"][-1] - 200
+            ax[1].plot(r["t"][m], np.degrees(r["alpha"][m]), st, lw=0.8, label=name.replace("_", " "))
+        ax[1].set(xlabel="tau", ylabel="alpha [deg]", title="U/U_L = 0.5 (alpha_s = 0.5 deg, eta_k = 3)")
+        ax[1].legend(fontsize=8)
+        ax[2].plot(tr.t, tr["lift"], "o", ms=3, label="FMU, gust step")
+        ax[2].plot(tr.t[1:], ref[:, 2], "-", label="state-space export")
+        ax[2].set(xlabel="tau", ylabel="c_l", title=f"gust step g = {g}")
+        ax[2].legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "coupling.png", dpi=120)
+        plt.close(fig)
+        result["figures"] = ["coupling.png"]
+    return result
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", default="out/coupling")
+    p.add_argument("--full", action="store_true")
+    p.add_argument("--dt", type=float, default=0.05)
+    a = p.parse_args(argv)
+    r = run(a.out, mode="full" if a.full else "quick", dt=a.dt, plot=True)
+    print(json.dumps({k: v for k, v in r.items() if k != "figures"}, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main()
