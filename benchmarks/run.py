@@ -75,7 +75,8 @@ def _fmu_point(U):
 
     r = worker_runner()
     r.start({"U": U})
-    tr = r.run(3000.0, 0.5, record_from=2000.0)
+    r.run(2000.0, 5.0, record_from=math.inf)  # the transient with long communication steps
+    tr = r.run(3000.0, 0.5)
     return float(np.degrees(tr["alpha"]).max()), _peak_rss_mb()
 
 
@@ -183,6 +184,14 @@ def main(argv=None) -> int:
         )
         figures[f"speedup_b_{tag}"] = t_a / t_b
         figures[f"t_a_{tag}"] = t_a
+        t_b05, _ = _median_time(lambda: ar.simulate(system, y0, tau, dt_out=0.05), rep)
+        rows.append(
+            (
+                f"2. U/U_L={ratio} (b') library integrator, output step 0.05",
+                t_b05,
+                "the same output grid and internal steps as (c) at step 0.05",
+            )
+        )
         figures[f"accuracy_b_{tag}_deg"] = d_b
         for dt in (0.05, 0.5):
 
@@ -289,7 +298,9 @@ def main(argv=None) -> int:
         f"target (b) >= 10x (a) at <= 1e-3 deg: {figures['speedup_b_periodic']:.1f}x at "
         f"{figures['accuracy_b_periodic_deg']:.1e} deg"
     )
-    print(f"target (c) step 0.05 <= 2x (b): {figures['c_over_b_periodic_0.05']:.2f}x")
+    print(
+        f"target (c) step 0.05 <= 2x (b) (b' on the same 0.05 grid): {figures['c_over_b_periodic_0.05']:.2f}x"
+    )
     print(f"target sweep per point >= 30x shorter than one (a) run: {figures['sweep_per_point_vs_a']:.0f}x")
     if args.json:
         with open(args.json, "w") as f:

@@ -34,6 +34,7 @@ class PointTask:
     t_end: float = 3000.0
     t_transient: float = 2000.0
     dt: float = 0.5
+    dt_transient: float = 5.0  # communication step while the transient is discarded (fewer FMU calls)
     lyapunov: bool = False
     t_lyapunov: float = 1500.0
     keep_trajectory: bool = False
@@ -120,7 +121,8 @@ def run_point(task: PointTask, runner: FmuRunner | None = None) -> PointResult:
     params = {"U": task.U, **dict(task.params)}
     runner.start(params)
     try:
-        runner.run(task.t_transient, task.dt, record_from=math.inf)
+        n_tr = max(1, int(round(task.t_transient / task.dt_transient)))
+        runner.run(task.t_transient, task.t_transient / n_tr, record_from=math.inf)
         tr = runner.run(task.t_end, task.dt)
     except Exception as exc:  # noqa: BLE001 - a divergent point is a result, not a crash
         if "diverg" not in str(exc) and "FMICallException" not in type(exc).__name__:

@@ -182,7 +182,7 @@ class LatticeBasis:
     second_of_pair : True where a column is the second (Im) column of a pair.
     discrete_eigs : eigenvalues of A_d^-1 B_d (Fig. 4a).
     logm_error : relative residual ||expm(log_map) - A_d^-1 B_d|| / ||A_d^-1 B_d||.
-    origin : "built", "disk" or "memory".
+    origin : "built", "disk" or "shipped" (read from a search_dirs entry).
     """
 
     params: LatticeParams
