@@ -56,7 +56,29 @@ def run(out="out/fig05", n_k: int = 60, plot: bool = False, a: float = -0.5) -> 
         }
         for m in ("rom", "full", "discrete")
     }
-    result = {"cases": cases, "worst_at_k_0.5_1.0": worst, "paper": "ROM lift almost the same as Theodorsen"}
+    # gust (issue 7): harmonic uniform gust against Theodorsen, step against Wagner
+    from airfoil_rom.lift_response import gust_step_response
+
+    gust = {}
+    for k in (0.5, 1.0):
+        ref = complex(theodorsen.lift_coefficient_gust(k))
+        gust[f"k{k}"] = {
+            m: ar.lift_errors(complex(ar.lift_transfer(k, "gust", a, m)), ref) for m in ("rom", "discrete")
+        }
+    tau_g = np.linspace(0.25, 40.0, 160)
+    phi = theodorsen.wagner_function(tau_g, exact=True)
+    step = {m: gust_step_response(tau_g, m) / (2 * np.pi) for m in ("rom", "discrete")}
+    window = (tau_g >= 1.0) & (tau_g <= 20.0)
+    gust["wagner_max_error_1_20"] = {m: float(np.abs(step[m] - phi)[window].max()) for m in step}
+    write_csv(
+        out / "gust_step.csv", {"tau": tau, "wagner": phi, **{f"{m}_over_2pi": v for m, v in step.items()}}
+    )
+    result = {
+        "cases": cases,
+        "worst_at_k_0.5_1.0": worst,
+        "gust": gust,
+        "paper": "ROM lift almost the same as Theodorsen",
+    }
     write_json(out / "fig05.json", result)
     if plot:
         tau = np.linspace(0, 4 * np.pi / 0.5, 400)
@@ -94,7 +116,16 @@ def run(out="out/fig05", n_k: int = 60, plot: bool = False, a: float = -0.5) -> 
         fig.tight_layout()
         fig.savefig(out / "fig05_errors.png", dpi=120)
         plt.close(fig)
-        result["figures"] = ["fig05_lift.png", "fig05_errors.png"]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.plot(tau_g, phi, "k-", label="Wagner (exact)")
+        ax.plot(tau_g, step["rom"], "--", label="ROM R=20")
+        ax.plot(tau_g, step["discrete"], ":", label="discrete lattice")
+        ax.set(xlabel="tau'", ylabel="C_L / (2 pi g)", title="uniform gust step: circulatory lift")
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / "fig05_gust_wagner.png", dpi=120)
+        plt.close(fig)
+        result["figures"] = ["fig05_lift.png", "fig05_errors.png", "fig05_gust_wagner.png"]
     return result
 
 

@@ -109,6 +109,25 @@ def run(out="out", mode: str = "quick", workers: int = 2, scheduler=None) -> Pat
         "![](fig05/fig05_errors.png)",
         "",
     ]
+    g = f5["gust"]
+    L += [
+        "Uniform gust (issue 7): harmonic gust against Theodorsen's i pi k + 2 pi C(k), amplitude / phase error:",
+        "",
+    ]
+    for key in ("k0.5", "k1.0"):
+        r_, d_ = g[key]["rom"], g[key]["discrete"]
+        L.append(
+            f"- {key}: ROM {100 * r_['amplitude_error']:+.2f} % / {r_['phase_error_deg']:+.2f} deg, "
+            f"discrete {100 * d_['amplitude_error']:+.2f} % / {d_['phase_error_deg']:+.2f} deg"
+        )
+    w_ = g["wagner_max_error_1_20"]
+    L += [
+        f"- gust step against Wagner's function, max error over tau' = 1-20: ROM {w_['rom']:.4f}, "
+        f"discrete {w_['discrete']:.4f} (the 10-semichord relaxed wake reaches 2 pi sooner than Wagner's tail)",
+        "",
+        "![](fig05/fig05_gust_wagner.png)",
+        "",
+    ]
     f6 = R["fig06"]
     L += [
         "## Fig. 6: linear flutter",

@@ -149,3 +149,48 @@ def test_coupling_tiny(tmp_path, tmp_path_factory):
     # (c) the FMU's gust step equals the state-space export
     assert r["gust_step_fmu_vs_statespace"]["alpha_rel_error"] < 1e-8
     assert r["gust_step_fmu_vs_statespace"]["lift_rel_error"] < 1e-8
+
+
+def test_fig05_gust_against_wagner_and_theodorsen(tmp_path):
+    r = fig05_lift.run(tmp_path, n_k=6, plot=False)
+    g = r["gust"]
+    assert g["wagner_max_error_1_20"]["discrete"] < 0.01 and g["wagner_max_error_1_20"]["rom"] < 0.03
+    for key in ("k0.5", "k1.0"):
+        assert abs(g[key]["rom"]["amplitude_error"]) < 0.05 and abs(g[key]["rom"]["phase_error_deg"]) < 5
+
+
+def test_controller_fmu_validates_and_reports_bad_gains(tmp_path_factory):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.validation import validate_fmu
+
+    sys.path.insert(0, str(ROOT))
+    import build_fmu
+
+    path = build_fmu.build_controller(tmp_path_factory.mktemp("ctl2"), verbose=False)
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    d = extract(str(path))
+
+    def inst(name):
+        f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="PitchController", instanceName=name)
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        return f
+
+    f = inst("ok")
+    f.exitInitializationMode()
+    f.setReal([vr["alpha"], vr["alphadot"]], [0.1, -0.2])
+    # the PDGains law with the defaults k_alpha = 0.5, k_alphadot = 0.2
+    assert f.getReal([vr["moment_ext"]])[0] == pytest.approx(-(0.5 * 0.1 - 0.2 * 0.2), rel=1e-15)
+    f.terminate()
+    f.freeInstance()
+    f = inst("bad")
+    f.setReal([vr["k_alpha"]], [float("nan")])
+    with pytest.raises(FMICallException, match="status 3"):
+        f.exitInitializationMode()
+    f.terminate()
+    f.freeInstance()
