@@ -71,7 +71,7 @@ def run(out="out/fig05", n_k: int = 60, plot: bool = False, a: float = -0.5) -> 
     window = (tau_g >= 1.0) & (tau_g <= 20.0)
     gust["wagner_max_error_1_20"] = {m: float(np.abs(step[m] - phi)[window].max()) for m in step}
     write_csv(
-        out / "gust_step.csv", {"tau": tau, "wagner": phi, **{f"{m}_over_2pi": v for m, v in step.items()}}
+        out / "gust_step.csv", {"tau": tau_g, "wagner": phi, **{f"{m}_over_2pi": v for m, v in step.items()}}
     )
     result = {
         "cases": cases,
