@@ -32,7 +32,7 @@ PAPER = {
     "0.5": "chaotic (strange attractor on the Poincare section)",
 }
 MODES = {
-    "tiny": {"t_end": 700.0, "t_transient": 400.0, "t_chaos": 1500.0, "dt": 0.25, "lyap": 300.0},
+    "tiny": {"t_end": 700.0, "t_transient": 400.0, "t_chaos": 1500.0, "dt": 0.25, "lyap": 800.0},
     "quick": {"t_end": 3000.0, "t_transient": 2000.0, "t_chaos": 8000.0, "dt": 0.25, "lyap": 1200.0},
     "full": {"t_end": 5000.0, "t_transient": 3000.0, "t_chaos": 30000.0, "dt": 0.1, "lyap": 2000.0},
 }

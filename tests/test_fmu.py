@@ -540,7 +540,9 @@ def test_divergent_motion_stops_at_the_bound_with_an_error(fmu_dir, md, U_L):
     assert "divergent motion" in inst.errors() and "60 deg" in inst.errors()
     alpha, h = inst.get("alpha", "h")
     assert math.isfinite(alpha) and math.isfinite(h)
-    assert abs(alpha) >= ar.ALPHA_LIMIT
+    # the state is kept at the start of the internal step that would cross the bound:
+    # inside it, and within one step (0.1 in tau) of it
+    assert 0.9 * ar.ALPHA_LIMIT < abs(alpha) <= ar.ALPHA_LIMIT
     with pytest.raises(FMICallException):  # no further steps after the error
         inst.fmu.doStep(inst.t, 0.5)
     assert "error phase" in inst.errors()

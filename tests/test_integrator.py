@@ -111,8 +111,20 @@ def test_loads_are_consistent_with_equations_of_motion(lco_system):
 
 def test_divergence_above_flutter_with_pure_freeplay_stops_with_error(U_L):
     s = ar.aeroelastic_system(1.2 * U_L, stiffness=ar.PitchStiffness(math.radians(0.5), 0.0))
-    with pytest.raises(ar.DivergenceError, match="exceeds the bound"):
+    with pytest.raises(ar.DivergenceError, match=r"bounds 60 deg, 100\); the state is kept"):
         ar.simulate(s, _y0(s), 5000.0, dt_out=1.0)
+    it = ar.PiecewiseIntegrator(s, _y0(s))
+    with pytest.raises(ar.DivergenceError):
+        it.advance(5000.0)
+    y = it.y  # kept at the start of the step that would cross: finite and inside the bound
+    assert np.all(np.isfinite(y)) and 0.9 * ar.ALPHA_LIMIT < abs(y[s.i_alpha]) <= ar.ALPHA_LIMIT
+
+
+def test_starting_at_rest_on_the_freeplay_boundary_integrates(lco_system):
+    s = lco_system
+    for a0 in (s.stiffness.alpha_s, -s.stiffness.alpha_s):
+        res = ar.simulate(s, ar.initial_state(s, alpha0=a0), 50.0, dt_out=0.5)
+        assert np.all(np.isfinite(res.y))
 
 
 def test_snapshot_restore_continues_bit_for_bit(lco_system):

@@ -35,10 +35,7 @@ def direct_lm(s, U, a, C, h, alpha):
     w = s * h + U * alpha + (0.5 - a) * s * alpha  # 3/4-chord downwash / b omega_alpha
     l = np.pi * (s**2 * h + U * s * alpha - a * s**2 * alpha + 2 * U * C * w)
     m = np.pi * (
-        a * s**2 * h
-        - U * (0.5 - a) * s * alpha
-        - (0.125 + a**2) * s**2 * alpha
-        + 2 * U * (a + 0.5) * C * w
+        a * s**2 * h - U * (0.5 - a) * s * alpha - (0.125 + a**2) * s**2 * alpha + 2 * U * (a + 0.5) * C * w
     )
     return l, m
 

@@ -58,11 +58,13 @@ __version__ = "0.1.0"
 
 def initial_state(system: AeroelasticSystem, h0=0.0, alpha0=0.0, hdot0=0.0, alphadot0=0.0):
     """State vector with zero aerodynamic states and the given structural initial conditions."""
+    from .parameters import check_finite
+
     y = np.zeros(system.n)
-    y[system.i_h], y[system.i_alpha] = h0, alpha0
-    y[system.i_hdot], y[system.i_alphadot] = hdot0, alphadot0
-    if not np.all(np.isfinite(y)):
-        raise ValueError("initial conditions must be finite")
+    y[system.i_h] = check_finite("h0", h0)
+    y[system.i_alpha] = check_finite("alpha0", alpha0)
+    y[system.i_hdot] = check_finite("hdot0", hdot0)
+    y[system.i_alphadot] = check_finite("alphadot0", alphadot0)
     return y
 
 

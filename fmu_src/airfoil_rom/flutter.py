@@ -124,16 +124,19 @@ def flutter_speed(
     lattice: LatticeParams | None = None,
     rom: RomParams | None = None,
     full: bool = False,
-    U_min: float = 0.5,
+    U_min: float = 0.05,
     U_max: float = 20.0,
-    n_grid: int = 40,
+    n_grid: int = 80,
     xtol: float = 1e-10,
 ) -> FlutterPoint:
     """Linear flutter speed: first U where the largest real part of an eigenvalue becomes positive.
 
     The interval [U_min, U_max] is scanned on ``n_grid`` points to bracket the
     first sign change of max Re(lambda), which is then refined by Brent's method
-    to ``xtol`` (absolute, in U). Raises RuntimeError if no crossing is found.
+    to ``xtol`` (absolute, in U). Raises RuntimeError if the system is already
+    unstable at U_min or no crossing is found. The system is stable on
+    [U_min, U_L) up to the grid spacing: an instability window narrower than
+    the spacing could be missed.
     """
     check_range("U_min", U_min, 0.0, None, lo_open=True)
     check_range("U_max", U_max, U_min, None, lo_open=True)

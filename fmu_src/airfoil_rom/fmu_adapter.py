@@ -49,6 +49,11 @@ from .parameters import (
 )
 from .vortex_lattice import lattice_basis
 
+#: largest |force_ext|, |moment_ext| accepted (dimensionless generalised forces of Eq. 6)
+INPUT_LIMIT = 1e3
+#: largest |gust| = |w_g/U_inf| accepted
+GUST_LIMIT = 10.0
+
 __all__ = [
     "DEFAULT_ALPHA0",
     "DEFAULT_SPEED_FRACTION",
@@ -291,9 +296,11 @@ class CoSimSession:
     # -- inputs ---------------------------------------------------------------
     def set_inputs(self, force_ext: float, moment_ext: float, gust: float = 0.0) -> None:
         """External generalised forces (Eq. 6) and the gust w_g/U_inf, held until changed."""
-        force_ext = check_finite("force_ext", force_ext)
-        moment_ext = check_finite("moment_ext", moment_ext)
-        gust = check_finite("gust", gust)
+        # generous bounds: a generalised force of 1 already deflects the spring by 1 rad, a gust of
+        # 1 is a 45 deg gust angle; beyond them the inputs would only overflow the state
+        force_ext = check_range("force_ext", force_ext, -INPUT_LIMIT, INPUT_LIMIT)
+        moment_ext = check_range("moment_ext", moment_ext, -INPUT_LIMIT, INPUT_LIMIT)
+        gust = check_range("gust", gust, -GUST_LIMIT, GUST_LIMIT)
         self.integrator.set_inputs(force_ext, moment_ext, gust)
         self._outputs = None
 

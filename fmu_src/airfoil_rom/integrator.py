@@ -114,6 +114,7 @@ class _Region:
     const_t: np.ndarray  # V^-1 (constant forcing of the region, per unit alpha_s)
     c_a: np.ndarray  # row of V giving alpha
     c_ad: np.ndarray  # row of V giving alpha'
+    c_h: np.ndarray  # row of V giving h
     linear: bool = False  # no cubic term: exact propagation
     steps: dict = field(default_factory=dict)
 
@@ -199,6 +200,7 @@ class PiecewiseIntegrator:
                 const_t=-(Vinv @ system.e),  # region +1: constant -alpha_s e
                 c_a=V[ia].copy(),
                 c_ad=V[iad].copy(),
+                c_h=V[system.i_h].copy(),
                 linear=key == 0 or self.eta == 0.0,
             )
         self._regions = regions
@@ -268,13 +270,15 @@ class PiecewiseIntegrator:
             reg.steps[h] = st
         return st
 
-    def _region_of(self, alpha: float, alphadot: float) -> int:
+    def _region_of(self, alpha: float, alphadot: float, alphaddot: float = 0.0) -> int:
+        """Region of a state; on a boundary the direction of motion decides (the rate, or at
+        rest the pitch acceleration, which is the same on both sides since f is continuous)."""
         if self.single_region:
             return 1
         s = self.alpha_s
-        if alpha > s or (alpha == s and alphadot > 0):
+        if alpha > s or (alpha == s and (alphadot > 0 or (alphadot == 0 and alphaddot > 0))):
             return 1
-        if alpha < -s or (alpha == -s and alphadot < 0):
+        if alpha < -s or (alpha == -s and (alphadot < 0 or (alphadot == 0 and alphaddot < 0))):
             return -1
         return 0
 
@@ -282,7 +286,11 @@ class PiecewiseIntegrator:
         """Set the physical state y (the gust offset is removed: y_hat = y - T_g g)."""
         sys = self.system
         y_hat = y - sys.T_g * self.gust if self.gust else y
-        self.region = self._region_of(y_hat[sys.i_alpha], y_hat[sys.i_alphadot])
+        a, ad = y_hat[sys.i_alpha], y_hat[sys.i_alphadot]
+        add = 0.0
+        if not self.single_region and abs(a) == self.alpha_s and ad == 0.0:
+            add = float(sys.derivative(y, self.force_ext, self.moment_ext, self.gust)[sys.i_alphadot])
+        self.region = self._region_of(a, ad, add)
         self.z = self._region_data(self.region).Vinv @ y_hat.astype(complex)
         self._proj_cache = None
 
@@ -442,6 +450,9 @@ class PiecewiseIntegrator:
         """Advance by h, splitting the step at every crossing of +-alpha_s."""
         remaining = h
         events = 0
+        zero_switches = 0  # consecutive switch-backs at theta = 0 (a trajectory resting on a boundary)
+        tiny = 0  # consecutive events at the very start of the remaining step
+        resting = False  # on a boundary with rounding flipping the side: no more events this step
         just_switched = False
         while True:
             r = self.region
@@ -457,7 +468,7 @@ class PiecewiseIntegrator:
             zn, pr1 = self._step(z0, r, st, c_hat, pr0)
             a1, ad1 = pr1[0], pr1[1]
             hit = None
-            for b, sigma in self._boundaries(r):
+            for b, sigma in () if resting else self._boundaries(r):
                 S1 = sigma * (a1 - b)
                 S0 = sigma * (a0 - b)
                 # cubic Hermite of S on [0, 1]
@@ -472,6 +483,8 @@ class PiecewiseIntegrator:
                             zm, am, _ = self._substep(z0, r, tm * remaining, c_hat)
                             lo = tm if sigma * (am - b) > 0 else None
                     if lo is None:
+                        if zero_switches >= 2:
+                            continue  # touching the boundary at rest: stay in this region this step
                         hit = (0.0, None, b, sigma)  # never really entered: switch back now
                         break
                     guess = _hermite_root(S0, S1, d0, d1, lo, hi)
@@ -488,9 +501,11 @@ class PiecewiseIntegrator:
                 if hit is None or cand[0] < hit[0]:
                     hit = cand
             if hit is None:
+                # check before committing: on divergence the state stays at the start of this
+                # step, inside the bounds and finite, however far the step would have gone
+                self._check_bounds(a1, float((reg.c_h @ zn).real))
                 self.z = zn
                 self._proj_cache = (st, pr1, r)
-                self._check_bounds(a1)
                 return
             events += 1
             self.n_events += 1
@@ -501,11 +516,25 @@ class PiecewiseIntegrator:
             if hit[1] is None:  # immediate switch back (tangential graze)
                 b, sigma = hit[2], hit[3]
                 theta, zc = 0.0, z0
+                zero_switches += 1
             else:
+                zero_switches = 0
                 guess, lo, hi, b, sigma = hit
                 theta, zc, _, _ = self._locate(z0, r, remaining, b, sigma, lo, hi, guess, c_hat)
             y = (reg.V @ zc).real
             new_r = (1 if b > 0 else -1) if r == 0 else 0
+            tiny = tiny + 1 if theta * remaining < 1e-9 else 0
+            if tiny >= 3:
+                # alpha sits on the boundary and rounding of the eigen-coordinates puts it on
+                # alternate sides: let the direction of the pitch acceleration (the same on both
+                # sides, f being continuous) choose the region, and finish this step in it
+                add = float(
+                    self.system.derivative(y, self.force_ext, self.moment_ext, self.gust)[
+                        self.system.i_alphadot
+                    ]
+                )
+                new_r = self._region_of(y[self.system.i_alpha], 0.0, add) if add != 0.0 else r
+                resting = True
             self.region = new_r
             self.z = self._region_data(new_r).Vinv @ y.astype(complex)
             self._proj_cache = None
@@ -514,13 +543,16 @@ class PiecewiseIntegrator:
             if remaining <= 1e-14 * h:
                 return
 
-    def _check_bounds(self, alpha: float) -> None:
-        if not (abs(alpha) <= ALPHA_LIMIT):
+    def _check_bounds(self, alpha: float, h: float) -> None:
+        """DivergenceError if the step would end beyond |alpha| = ALPHA_LIMIT or |h| = H_LIMIT (or NaN)."""
+        if not (abs(alpha) <= ALPHA_LIMIT and abs(h) <= H_LIMIT):
             y = self.y
             raise DivergenceError(
-                f"divergent motion at tau = {self.t:.6g}: |alpha| = {math.degrees(abs(alpha)):.4g} deg "
-                f"exceeds the bound {math.degrees(ALPHA_LIMIT):g} deg "
-                f"(h = {y[self.system.i_h]:.4g}; U = {self.system.U:g})"
+                f"divergent motion at tau = {self.t:.6g}: the next internal step reaches |alpha| = "
+                f"{math.degrees(abs(alpha)):.4g} deg, |h| = {abs(h):.4g} (bounds "
+                f"{math.degrees(ALPHA_LIMIT):g} deg, {H_LIMIT:g}); the state is kept at alpha = "
+                f"{math.degrees(y[self.system.i_alpha]):.4g} deg, "
+                f"h = {y[self.system.i_h]:.4g} (U = {self.system.U:g})"
             )
 
     def advance(self, dt: float) -> None:
@@ -533,12 +565,6 @@ class PiecewiseIntegrator:
         for i in range(n):
             self._advance_step(h)
             self.t = t0 + (i + 1) * h
-        hb = self.y[self.system.i_h]
-        if not abs(hb) <= H_LIMIT:
-            raise DivergenceError(
-                f"divergent motion at tau = {self.t:.6g}: |h| = {abs(hb):.4g} "
-                f"exceeds the bound {H_LIMIT:g} (U = {self.system.U:g})"
-            )
 
     def derivative(self, y: np.ndarray | None = None) -> np.ndarray:
         """y' at the current (or given physical) state, with the current inputs held.
@@ -616,7 +642,7 @@ def _hermite_root(S0, S1, d0, d1, lo, hi):
     if flo == fhi:
         return 0.5 * (lo + hi)
     for _ in range(40):
-        mid = lo - flo * (hi - lo) / (fhi - flo)
+        mid = lo - flo * (hi - lo) / (fhi - flo) if fhi != flo else 0.5 * (lo + hi)
         if not (lo < mid < hi):
             mid = 0.5 * (lo + hi)
         fm = _hermite_value(S0, S1, d0, d1, mid)

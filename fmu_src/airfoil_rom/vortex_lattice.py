@@ -257,9 +257,11 @@ def _build_arrays(lat: LatticeParams) -> dict[str, np.ndarray]:
         L = sla.logm(T)
     if np.iscomplexobj(L):
         if np.abs(L.imag).max() > 1e-6 * max(1.0, np.abs(L.real).max()):
-            raise RuntimeError(
-                "the discrete wake map has no real logarithm (a negative real eigenvalue); "
-                "change n_wake or relaxation"
+            raise ValueError(
+                f"n_wake = {lat.n_wake} with relaxation = {lat.relaxation:g} (n_chord = {lat.n_chord}, "
+                f"shedding = {lat.shedding!r}) gives a discrete wake map with a negative real eigenvalue, "
+                "which has no real logarithm (Eq. 21), so no continuous-time model exists; choose another "
+                "n_wake or relaxation (e.g. the paper's n_wake = 200 with relaxation = 0.996)"
             )
         L = L.real
     resid = np.linalg.norm(sla.expm(L) - T) / np.linalg.norm(T)
