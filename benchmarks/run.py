@@ -201,14 +201,16 @@ def main(argv=None) -> int:
 
             t_c, tr = _median_time(fmu_run, rep)
             d_c = np.abs(ext_tr(tr.t, tr["alpha"], tr["alphadot"]) - e_a).max()
+            # at step 0.05 against (b') on the same grid, at 0.5 against (b)
+            ref_b, ref_name = (t_b05, "(b')") if dt == 0.05 else (t_b, "(b)")
             rows.append(
                 (
                     f"2. U/U_L={ratio} (c) FMU via FMU2Slave, step {dt}",
                     t_c,
-                    f"{t_c / t_b:.2f}x (b), {t_a / t_c:.1f}x faster than (a), |d ext| = {d_c:.1e} deg",
+                    f"{t_c / ref_b:.2f}x {ref_name}, {t_a / t_c:.1f}x faster than (a), |d ext| = {d_c:.1e} deg",
                 )
             )
-            figures[f"c_over_b_{tag}_{dt}"] = t_c / t_b
+            figures[f"c_over_b_{tag}_{dt}"] = t_c / ref_b
 
         def sim_fmu():
             return simulate_fmu(

@@ -32,20 +32,12 @@ if str(ROOT) not in sys.path:
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import (  # noqa: E402
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
 
 pytestmark = pytest.mark.skipif(
     platform.system() != "Linux" or platform.machine() != "x86_64",
     reason="the FMU ships a Linux x86-64 binary with the status front",
 )
 
-OUTPUTS = ("h", "alpha", "hdot", "alphadot", "lift", "moment", "Qh", "Qa")
 PARAMETERS = (
     "mu",
     "a",
@@ -66,8 +58,7 @@ PARAMETERS = (
     "alphadot0",
     "max_step",
 )
-FMI_ERROR = 3
-
+from fmu_instance import FMI_ERROR, OUTPUTS, Instance  # noqa: E402
 
 # -- fixtures -------------------------------------------------------------------------
 
@@ -134,72 +125,6 @@ def pitch_extremes(t, alpha, alphadot):
     """(max, min) of alpha in degrees over the second half of the record."""
     s = ar.response_summary(t, np.zeros_like(t), alpha, np.zeros_like(t), alphadot)
     return np.array([s["alpha_max_deg"], s["alpha_min_deg"]])
-
-
-class Instance:
-    """An FMU instance through fmpy's FMU2Slave, with its log messages captured."""
-
-    def __init__(
-        self, fmu_dir, md, name="airfoil", start_values=None, logging=True, initialize=True, start_time=0.0
-    ):
-        self.md = md
-        self.vars = {v.name: v for v in md.modelVariables}
-        self.messages: list[tuple[int, str]] = []
-
-        def logger(env, instance, status, category, message):
-            self.messages.append((status, message.decode()))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        self._callbacks = cb  # keep the ctypes callbacks alive
-        self.fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=str(fmu_dir),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self.fmu.instantiate(callbacks=cb, loggingOn=logging)
-        self.t = start_time
-        self.fmu.setupExperiment(startTime=start_time)
-        self.fmu.enterInitializationMode()
-        if start_values:
-            self.set(**start_values)
-        if initialize:
-            self.fmu.exitInitializationMode()
-
-    def set(self, **values):
-        for name, value in values.items():
-            v = self.vars[name]
-            vr = [v.valueReference]
-            if v.type == "Real":
-                self.fmu.setReal(vr, [float(value)])
-            elif v.type == "Integer":
-                self.fmu.setInteger(vr, [int(value)])
-            else:
-                self.fmu.setBoolean(vr, [bool(value)])
-
-    def get(self, *names) -> list:
-        return self.fmu.getReal([self.vars[n].valueReference for n in names])
-
-    def run(self, dt, n, names=OUTPUTS) -> np.ndarray:
-        """n steps of dt; rows: the outputs after each step (the first row: before)."""
-        vrs = [self.vars[n_].valueReference for n_ in names]
-        out = np.empty((n + 1, len(vrs)))
-        out[0] = self.fmu.getReal(vrs)
-        for i in range(n):
-            self.fmu.doStep(self.t, dt)
-            self.t += dt
-            out[i + 1] = self.fmu.getReal(vrs)
-        return out
-
-    def errors(self) -> str:
-        return "\n".join(m for s, m in self.messages if s >= FMI_ERROR)
-
-    def close(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
 
 
 # -- build and model description ----------------------------------------------------

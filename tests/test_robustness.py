@@ -42,13 +42,6 @@ from airfoil_rom.vortex_lattice import clear_memory_cache, lattice_cache_key
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import (  # noqa: E402
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
 
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
@@ -58,9 +51,9 @@ needs_fmu = pytest.mark.skipif(
     reason="the FMU ships a Linux x86-64 binary with the status front",
 )
 
-OUTPUTS = ("h", "alpha", "hdot", "alphadot", "lift", "moment", "Qh", "Qa")
 INPUTS = ("force_ext", "moment_ext", "gust")
-FMI_OK, FMI_WARNING, FMI_ERROR = 0, 1, 3
+from fmu_instance import FMI_ERROR, FMI_OK, FMI_WARNING, OUTPUTS, Instance  # noqa: E402
+
 DT = 0.05
 #: flutter_speed's scan starts here (its default U_min); passed explicitly below
 U_SCAN = 0.5
@@ -73,81 +66,6 @@ NO_LOG = {"n_chord": 40, "n_wake": 200, "relaxation": 0.995}
 
 
 # -- helpers -------------------------------------------------------------------------
-
-
-class Instance:
-    """An FMU instance through fmpy's FMU2Slave, its log messages captured (as in test_fmu)."""
-
-    def __init__(
-        self, fmu_dir, md, name="robust", start_values=None, logging=True, initialize=True, setup=True
-    ):
-        self.vars = {v.name: v for v in md.modelVariables}
-        self.messages: list[tuple[int, str]] = []
-
-        def logger(env, instance, status, category, message):
-            self.messages.append((status, message.decode()))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-        self._callbacks = cb  # keep the ctypes callbacks alive
-        self.fmu = FMU2Slave(
-            guid=md.guid,
-            unzipDirectory=str(fmu_dir),
-            modelIdentifier=md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self.fmu.instantiate(callbacks=cb, loggingOn=logging)
-        self.t = 0.0
-        if setup:
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmu.enterInitializationMode()
-            if start_values:
-                self.set(**start_values)
-            if initialize:
-                self.fmu.exitInitializationMode()
-
-    def vr(self, *names) -> list[int]:
-        return [self.vars[n].valueReference for n in names]
-
-    def set(self, **values):
-        for name, value in values.items():
-            v = self.vars[name]
-            if v.type == "Real":
-                self.fmu.setReal([v.valueReference], [float(value)])
-            elif v.type == "Integer":
-                self.fmu.setInteger([v.valueReference], [int(value)])
-            else:
-                self.fmu.setBoolean([v.valueReference], [bool(value)])
-
-    def get(self, *names) -> list[float]:
-        return self.fmu.getReal(self.vr(*names))
-
-    def run(self, dt, n, names=OUTPUTS) -> np.ndarray:
-        """n steps of dt; rows: the outputs after each step (the first row: before)."""
-        vrs = self.vr(*names)
-        out = np.empty((n + 1, len(vrs)))
-        out[0] = self.fmu.getReal(vrs)
-        for i in range(n):
-            self.fmu.doStep(self.t, dt)
-            self.t += dt
-            out[i + 1] = self.fmu.getReal(vrs)
-        return out
-
-    def raw(self, function: str, *args) -> int:
-        """The status an FMI function returns (fmpy raises only above fmi2Warning)."""
-        return int(self.fmu._functions[function](self.fmu.component, *args))
-
-    def errors(self) -> str:
-        return "\n".join(m for s, m in self.messages if s >= FMI_ERROR)
-
-    def log(self) -> str:
-        return "\n".join(m for _, m in self.messages)
-
-    def close(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
 
 
 def status_of(call) -> int:
