@@ -171,7 +171,9 @@ def run(
                 continue  # only coexisting regular attractors count; chaotic windows differ anyway
             amp_up = r["summary"]["alpha_max_deg"] - r["summary"]["alpha_min_deg"]
             amp_dn = d["summary"]["alpha_max_deg"] - d["summary"]["alpha_min_deg"]
-            if abs(amp_up - amp_dn) > 0.05 * max(amp_up, amp_dn, 1e-9):
+            # resting positions inside the freeplay band differ between sweeps without being
+            # coexisting attractors: an oscillation must be present (> 0.05 deg) on one side
+            if max(amp_up, amp_dn) > 0.05 and abs(amp_up - amp_dn) > 0.05 * max(amp_up, amp_dn):
                 hyst.append(float(r["ratio"]))
         result["hysteresis_ratios"] = hyst
     write_json(out / "fig08.json", result)
