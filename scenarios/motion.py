@@ -117,6 +117,8 @@ def fmu_lyapunov(runner: FmuRunner, t_total: float, dt: float, pulse: float = 1e
 
 def run_point(task: PointTask, runner: FmuRunner | None = None) -> PointResult:
     """Run one point from the FMU's initial conditions to the attractor and analyse it."""
+    from fmpy.fmi1 import FMICallException
+
     runner = worker_runner() if runner is None else runner
     params = {"U": task.U, **dict(task.params)}
     runner.start(params)
@@ -124,9 +126,7 @@ def run_point(task: PointTask, runner: FmuRunner | None = None) -> PointResult:
         n_tr = max(1, int(round(task.t_transient / task.dt_transient)))
         runner.run(task.t_transient, task.t_transient / n_tr, record_from=math.inf)
         tr = runner.run(task.t_end, task.dt)
-    except Exception as exc:  # noqa: BLE001 - a divergent point is a result, not a crash
-        if "diverg" not in str(exc) and "FMICallException" not in type(exc).__name__:
-            raise
+    except FMICallException as exc:  # a divergent point (fmi2Error at the bound) is a result
         return PointResult(
             task,
             np.array([]),
@@ -137,17 +137,12 @@ def run_point(task: PointTask, runner: FmuRunner | None = None) -> PointResult:
             diverged=True,
             message=str(exc),
         )
-    lam = None
+    lam, msg = None, ""
     if task.lyapunov:
         try:
             lam = fmu_lyapunov(runner, task.t_lyapunov, task.dt)
-        except Exception as exc:  # noqa: BLE001
-            lam = None
+        except (FMICallException, RuntimeError) as exc:  # the pair diverged or was lost
             msg = str(exc)
-        else:
-            msg = ""
-    else:
-        msg = ""
     summary, section, motion = analyse_window(tr, lyapunov=lam)
     return PointResult(
         task,

@@ -34,6 +34,14 @@ def alpha0() -> float:
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _restore_sys_path():
+    """pythonfmu prepends each FMU instance's resources folder to sys.path; undo that after each module."""
+    saved = list(sys.path)
+    yield
+    sys.path[:] = saved
+
+
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory) -> Path:
     """The FMU, built once per test session (``build_fmu.build``) into a temporary folder."""

@@ -73,14 +73,6 @@ def md(fmu_path):
     return read_model_description(str(fmu_path))
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _restore_sys_path():
-    """pythonfmu prepends each instance's resources folder to sys.path; undo that afterwards."""
-    saved = list(sys.path)
-    yield
-    sys.path[:] = saved
-
-
 @pytest.fixture(scope="session")
 def start(md) -> dict:
     """Start values from the model description."""

@@ -127,14 +127,6 @@ def child_lines(proc, tag: str) -> list:
 # -- fixtures --------------------------------------------------------------------------
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _restore_sys_path():
-    """pythonfmu prepends each instance's resources folder to sys.path; undo that afterwards."""
-    saved = list(sys.path)
-    yield
-    sys.path[:] = saved
-
-
 @pytest.fixture(scope="module")
 def fmu_dir(fmu_path, tmp_path_factory) -> Path:
     return Path(extract(str(fmu_path), str(tmp_path_factory.mktemp("robust_fmu"))))

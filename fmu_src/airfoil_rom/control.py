@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.optimize import brentq
 
 from .aeroelastic import AeroelasticSystem, aeroelastic_system
+from .flutter import first_crossing
 from .parameters import LatticeParams, PitchStiffness, RomParams, SectionParams, check_range
 
 __all__ = [
@@ -71,17 +71,6 @@ def _system(U, section, lattice, rom):
     return aeroelastic_system(U, section, PitchStiffness.linear(), lattice, rom)
 
 
-def _first_crossing(growth, U_min, U_max, n_grid):
-    grid = np.linspace(U_min, U_max, n_grid)
-    prev = growth(grid[0])
-    if prev > 0:
-        raise RuntimeError(f"the closed loop is already unstable at U = {U_min:g}")
-    for lo, hi in zip(grid[:-1], grid[1:], strict=True):
-        if growth(hi) > 0:
-            return float(brentq(growth, lo, hi, xtol=1e-10))
-    raise RuntimeError(f"no closed-loop flutter crossing in U = [{U_min:g}, {U_max:g}]")
-
-
 def closed_loop_flutter_speed(
     gains: PDGains,
     section: SectionParams | None = None,
@@ -98,7 +87,7 @@ def closed_loop_flutter_speed(
             np.linalg.eigvals(closed_loop_matrix(_system(U, section, lattice, rom), gains)).real.max()
         )
 
-    return _first_crossing(growth, U_min, U_max, n_grid)
+    return first_crossing(growth, U_min, U_max, n_grid, what="the closed loop")[0]
 
 
 def sampled_closed_loop_flutter_speed(
@@ -126,4 +115,4 @@ def sampled_closed_loop_flutter_speed(
         z = np.linalg.eigvals(Phi - np.outer(Gam, feedback_vector(s, gains)))
         return float(np.log(np.abs(z).max()) / dt)
 
-    return _first_crossing(growth, U_min, U_max, n_grid)
+    return first_crossing(growth, U_min, U_max, n_grid, what="the closed loop")[0]

@@ -21,7 +21,7 @@ from .aeroelastic import aeroelastic_system
 from .parameters import LatticeParams, PitchStiffness, RomParams, SectionParams, check_range
 from .structure import linear_stiffness_matrix, mass_matrix
 
-__all__ = ["RootLocus", "root_locus", "flutter_speed", "FlutterPoint"]
+__all__ = ["RootLocus", "root_locus", "flutter_speed", "FlutterPoint", "first_crossing"]
 
 
 def _linear_eigs(U, section, lattice, rom, full):
@@ -144,15 +144,26 @@ def flutter_speed(
     def growth(U):
         return float(_linear_eigs(U, section, lattice, rom, full).real.max())
 
+    UL, bracket = first_crossing(growth, U_min, U_max, n_grid, xtol)
+    lam = _linear_eigs(UL, section, lattice, rom, full)
+    j = int(np.argmax(lam.real))
+    return FlutterPoint(speed=UL, frequency=float(abs(lam[j].imag)), bracket=bracket)
+
+
+def first_crossing(
+    growth, U_min: float, U_max: float, n_grid: int, xtol: float = 1e-10, what: str = "the system"
+):
+    """First U in [U_min, U_max] where ``growth(U)`` (a largest growth rate) becomes positive.
+
+    The interval is scanned on ``n_grid`` points to bracket the first sign change,
+    refined by Brent's method to ``xtol``. Returns (U, (lo, hi)); RuntimeError if
+    ``growth(U_min) > 0`` or no sign change is found.
+    """
     grid = np.linspace(U_min, U_max, n_grid)
-    prev = growth(grid[0])
-    if prev > 0:
-        raise RuntimeError(f"the system is already unstable at U_min = {U_min:g}")
+    if growth(grid[0]) > 0:
+        raise RuntimeError(f"{what} is already unstable at U_min = {U_min:g}")
     for lo, hi in zip(grid[:-1], grid[1:], strict=True):
-        g = growth(hi)
-        if g > 0:
-            UL = brentq(growth, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
-            lam = _linear_eigs(UL, section, lattice, rom, full)
-            j = int(np.argmax(lam.real))
-            return FlutterPoint(speed=float(UL), frequency=float(abs(lam[j].imag)), bracket=(lo, hi))
-    raise RuntimeError(f"no flutter crossing found in U = [{U_min:g}, {U_max:g}]")
+        if growth(hi) > 0:
+            U = brentq(growth, lo, hi, xtol=xtol, rtol=4 * np.finfo(float).eps)
+            return float(U), (float(lo), float(hi))
+    raise RuntimeError(f"no crossing of the imaginary axis for {what} in U = [{U_min:g}, {U_max:g}]")
