@@ -73,6 +73,17 @@ STATUS_FRONT_SOURCE = r"""/* Status front for a pythonfmu 0.7.0 co-simulation FM
  * importer has debug logging off, an error's message (fmi2GetString on
  * SHIM_MESSAGE_VR) is passed to its logger callback, so that errors are
  * reported whatever the logging settings.  See finalize_inner for the exit fix.
+ *
+ * With SHIM_CHANNEL_VR defined, the front also gives each instance a small
+ * shared channel (Channel below) and hands its address to the slave through
+ * fmi2SetString on SHIM_CHANNEL_VR at instantiation and after a reset.  A slave
+ * that binds it (and writes SHIM_CHANNEL_MAGIC) keeps its recorded status there,
+ * so the front reads it from memory instead of calling into Python after every
+ * call, and publishes its outputs after each step: fmi2GetReal of those value
+ * references is then answered from memory.  The front clears the published
+ * flag before it passes on any call that may change the slave's state, inputs
+ * or parameters, so a value served from memory is the one the slave would give.
+ * A slave that does not bind the channel keeps the fmi2GetInteger status path.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -93,6 +104,7 @@ STATUS_FRONT_SOURCE = r"""/* Status front for a pythonfmu 0.7.0 co-simulation FM
 #endif
 
 #define EXPORT __attribute__((visibility("default")))
+#include <stdint.h>
 
 /* FMI 2.0 platform types (fmi2TypesPlatform "default") */
 typedef void *fmi2Component;
@@ -254,12 +266,28 @@ done:
 
 /* ---- one instance ------------------------------------------------------- */
 
+#ifdef SHIM_CHANNEL_VR
+/* Shared with the slave: the layout of its _Channel ctypes structure. */
+typedef struct {
+    unsigned int magic;  /* SHIM_CHANNEL_MAGIC once the slave has bound the channel */
+    int status;          /* worst status the slave recorded during the current call */
+    int valid;           /* value[:n] are the outputs vr[:n] at the current state */
+    int n;
+    fmi2ValueReference vr[SHIM_CHANNEL_SLOTS];
+    double value[SHIM_CHANNEL_SLOTS];
+} Channel;
+#endif
+
 typedef struct {
     fmi2Component inner;
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment env;
     char *name;
     int logging_on;
+#ifdef SHIM_CHANNEL_VR
+    Channel *mem;   /* owned by the front */
+    Channel *chan;  /* mem once the slave has bound it, else NULL */
+#endif
 } Shim;
 
 #define SHIM(c) ((Shim *)(c))
@@ -290,10 +318,18 @@ static void log_raw(Shim *s, fmi2Status status, const char *category, const char
 static fmi2Status post_ex(Shim *s, fmi2Status st, int fetch_message)
 {
     if (st >= fmi2Error) return st;
-    const fmi2ValueReference vr = SHIM_STATUS_VR;
     fmi2Integer recorded = 0;
-    fmi2Status q = F.GetInteger(s->inner, &vr, 1, &recorded);
-    if (q >= fmi2Error) return q;
+#ifdef SHIM_CHANNEL_VR
+    if (s->chan != NULL) {
+        recorded = s->chan->status;
+        s->chan->status = 0;
+    } else
+#endif
+    {
+        const fmi2ValueReference vr = SHIM_STATUS_VR;
+        fmi2Status q = F.GetInteger(s->inner, &vr, 1, &recorded);
+        if (q >= fmi2Error) return q;
+    }
     if (recorded <= (fmi2Integer)st || recorded > (fmi2Integer)fmi2Error) return st;
     if (recorded == fmi2Error && fetch_message && !s->logging_on) {
         const fmi2ValueReference mvr = SHIM_MESSAGE_VR;
@@ -310,6 +346,57 @@ static fmi2Status post_ex(Shim *s, fmi2Status st, int fetch_message)
 }
 
 static fmi2Status post(Shim *s, fmi2Status st) { return post_ex(s, st, 1); }
+
+/* Before a call that may change the slave's state, inputs or parameters. */
+static void touch(Shim *s)
+{
+#ifdef SHIM_CHANNEL_VR
+    if (s->chan != NULL) s->chan->valid = 0;
+#else
+    (void)s;
+#endif
+}
+
+/* Offer the channel to the (new) Python instance; keep it if the slave binds it. */
+static void attach_channel(Shim *s)
+{
+#ifdef SHIM_CHANNEL_VR
+    s->chan = NULL;
+    if (s->mem == NULL) s->mem = malloc(sizeof(Channel));
+    if (s->mem == NULL) return;
+    memset(s->mem, 0, sizeof(Channel));
+    char address[32];
+    snprintf(address, sizeof address, "%llu", (unsigned long long)(uintptr_t)s->mem);
+    const fmi2ValueReference vr = SHIM_CHANNEL_VR;
+    fmi2String value = address;
+    fmi2Status st = F.SetString(s->inner, &vr, 1, &value);
+    if (st <= fmi2Warning && s->mem->magic == SHIM_CHANNEL_MAGIC) {
+        s->chan = s->mem;
+    } else if (st < fmi2Error) { /* not bound: drop what the slave recorded about it */
+        const fmi2ValueReference svr = SHIM_STATUS_VR;
+        fmi2Integer recorded = 0;
+        F.GetInteger(s->inner, &svr, 1, &recorded);
+    }
+#else
+    (void)s;
+#endif
+}
+
+#ifdef SHIM_CHANNEL_VR
+/* Outputs from the channel if every vr is published there; 1 if served. */
+static int serve_real(Shim *s, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    const Channel *ch = s->chan;
+    if (ch == NULL || !ch->valid) return 0;
+    for (size_t i = 0; i < nvr; ++i) {
+        int k = 0;
+        while (k < ch->n && ch->vr[k] != vr[i]) ++k;
+        if (k == ch->n) return 0;
+        value[i] = ch->value[k];
+    }
+    return 1;
+}
+#endif
 
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
 EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
@@ -341,6 +428,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
         free(s);
         return NULL;
     }
+    attach_channel(s);
     return s;
 }
 
@@ -348,6 +436,9 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
 {
     if (c == NULL) return;
     F.FreeInstance(SHIM(c)->inner);
+#ifdef SHIM_CHANNEL_VR
+    free(SHIM(c)->mem);  /* the slave is gone: nobody writes it any more */
+#endif
     free(SHIM(c)->name);
     free(c);
 }
@@ -365,6 +456,7 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefi
                                       fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     CHECK(c);
+    touch(SHIM(c));
     return post(SHIM(c), F.SetupExperiment(SHIM(c)->inner, toleranceDefined, tolerance,
                                            startTime, stopTimeDefined, stopTime));
 }
@@ -373,29 +465,49 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefi
     EXPORT fmi2Status fmi2##name(fmi2Component c)                                    \
     {                                                                                \
         CHECK(c);                                                                    \
+        touch(SHIM(c));                                                              \
         return post(SHIM(c), F.name(SHIM(c)->inner));                                \
     }
 FORWARD0(EnterInitializationMode)
 FORWARD0(ExitInitializationMode)
 FORWARD0(Terminate)
-FORWARD0(Reset)
 #undef FORWARD0
 
-#define FORWARD_ARRAY(name, T)                                                       \
+/* pythonfmu's reset makes a new Python instance: offer it the channel again */
+EXPORT fmi2Status fmi2Reset(fmi2Component c)
+{
+    CHECK(c);
+    touch(SHIM(c));
+    fmi2Status st = F.Reset(SHIM(c)->inner);
+    if (st < fmi2Error) attach_channel(SHIM(c));
+    return post(SHIM(c), st);
+}
+
+#define FORWARD_ARRAY(name, T, TOUCH)                                                \
     EXPORT fmi2Status fmi2##name(fmi2Component c, const fmi2ValueReference vr[],     \
                                  size_t nvr, T value[])                              \
     {                                                                                \
         CHECK(c);                                                                    \
+        if (TOUCH) touch(SHIM(c));                                                   \
         return post(SHIM(c), F.name(SHIM(c)->inner, vr, nvr, value));                \
     }
-FORWARD_ARRAY(GetReal, fmi2Real)
-FORWARD_ARRAY(GetInteger, fmi2Integer)
-FORWARD_ARRAY(GetBoolean, fmi2Boolean)
-FORWARD_ARRAY(SetReal, const fmi2Real)
-FORWARD_ARRAY(SetInteger, const fmi2Integer)
-FORWARD_ARRAY(SetBoolean, const fmi2Boolean)
-FORWARD_ARRAY(SetString, const fmi2String)
+FORWARD_ARRAY(GetInteger, fmi2Integer, 0)
+FORWARD_ARRAY(GetBoolean, fmi2Boolean, 0)
+FORWARD_ARRAY(SetReal, const fmi2Real, 1)
+FORWARD_ARRAY(SetInteger, const fmi2Integer, 1)
+FORWARD_ARRAY(SetBoolean, const fmi2Boolean, 1)
+FORWARD_ARRAY(SetString, const fmi2String, 1)
 #undef FORWARD_ARRAY
+
+EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                              fmi2Real value[])
+{
+    CHECK(c);
+#ifdef SHIM_CHANNEL_VR
+    if (serve_real(SHIM(c), vr, nvr, value)) return fmi2OK;
+#endif
+    return post(SHIM(c), F.GetReal(SHIM(c)->inner, vr, nvr, value));
+}
 
 /* fetching the message would free the strings this call returns */
 EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -414,6 +526,7 @@ EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     CHECK(c);
+    touch(SHIM(c));
     return post(SHIM(c), F.SetFMUstate(SHIM(c)->inner, state));
 }
 
@@ -458,6 +571,7 @@ EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueRe
                                               const fmi2Real value[])
 {
     CHECK(c);
+    touch(SHIM(c));
     return F.SetRealInputDerivatives(SHIM(c)->inner, vr, nvr, order, value);
 }
 
@@ -474,6 +588,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
                              fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     CHECK(c);
+    touch(SHIM(c));
     return post(SHIM(c), F.DoStep(SHIM(c)->inner, currentCommunicationPoint,
                                   communicationStepSize, noSetFMUStatePriorToCurrentPoint));
 }
@@ -481,6 +596,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
 EXPORT fmi2Status fmi2CancelStep(fmi2Component c)
 {
     CHECK(c);
+    touch(SHIM(c));
     return F.CancelStep(SHIM(c)->inner);
 }
 
@@ -579,6 +695,14 @@ def compile_status_front(
         f'-DSHIM_INNER="{model_identifier}_pythonfmu.so"',
         f"-DSHIM_STATUS_VR={slave.STATUS_VR}u",
         f"-DSHIM_MESSAGE_VR={slave.MESSAGE_VR}u",
+    ]
+    if hasattr(slave, "CHANNEL_VR"):  # the slave can bind the shared channel
+        cmd += [
+            f"-DSHIM_CHANNEL_VR={slave.CHANNEL_VR}u",
+            f"-DSHIM_CHANNEL_MAGIC={slave.CHANNEL_MAGIC}u",
+            f"-DSHIM_CHANNEL_SLOTS={slave.CHANNEL_SLOTS}",
+        ]
+    cmd += [
         "-o",
         str(lib),
         str(src),

@@ -72,6 +72,7 @@ aborts at exit reported upstream (pythonfmu #202, #228) are probably this.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import importlib
 import importlib.util
@@ -91,6 +92,12 @@ MODEL_NAME = "AeroelasticAirfoil"
 #: Reserved value references of the status channel to the native front (not model variables).
 STATUS_VR = 0x7FFF0000
 MESSAGE_VR = 0x7FFF0001
+#: Reserved value reference on which the front hands over the address of its shared channel.
+CHANNEL_VR = 0x7FFF0002
+#: The channel's tag ("ARF2"), written by the slave once it has bound the channel.
+CHANNEL_MAGIC = 0x41524632
+#: Output slots in the channel (the front serves fmi2GetReal of these from memory).
+CHANNEL_SLOTS = 16
 #: Folders inside the FMU's resources.
 PACKAGE_DIR = "airfoil_rom"
 DATA_DIR = "airfoil_fmu_data"
@@ -230,6 +237,29 @@ MODEL_DESCRIPTION = (
 _PHASES = ("instantiated", "initialization", "step", "error", "terminated")
 
 
+class _Channel(ctypes.Structure):
+    """Memory shared with the native front (its ``Channel``: the same layout).
+
+    ``status`` is the worst status the slave recorded during the current call;
+    the front reads and clears it after every call, which saves the
+    ``get_integer(STATUS_VR)`` call into Python. ``value[:n]`` hold the outputs
+    ``vr[:n]`` at the current state when ``valid`` is set: the slave publishes
+    them after a step, and the front clears ``valid`` before passing on any
+    call that may change the state, inputs or parameters, so that an
+    fmi2GetReal of outputs is answered from memory with the values the slave
+    would return. The front owns the memory (one per instance, freed with it).
+    """
+
+    _fields_ = [
+        ("magic", ctypes.c_uint32),
+        ("status", ctypes.c_int32),
+        ("valid", ctypes.c_int32),
+        ("n", ctypes.c_int32),
+        ("vr", ctypes.c_uint32 * CHANNEL_SLOTS),
+        ("value", ctypes.c_double * CHANNEL_SLOTS),
+    ]
+
+
 def _fmt(x) -> str:
     """Shortest text that reads back as the same double."""
     return repr(float(x)) if isinstance(x, float) else str(x)
@@ -342,6 +372,7 @@ class AeroelasticAirfoil(Fmi2Slave):
         self.license = "MIT"
         self._build = _read_build_info(self.resources)
         self.version = self._build.get("library_version")
+        self._channel = None  # bound by the native front (set_string on CHANNEL_VR)
         self._status = 0
         self._message = ""
         self._phase = "instantiated"
@@ -353,6 +384,9 @@ class AeroelasticAirfoil(Fmi2Slave):
         self._values = self._default_values()
         self._kind = {}
         self._register_all()
+        vr_of = {v.name: vr for vr, v in self.vars.items()}
+        self._output_vrs = [vr_of[name] for name in OUTPUTS]
+        self._output_slot = {vr: i for i, vr in enumerate(self._output_vrs)}
 
     # -- set-up -------------------------------------------------------------
     def _default_values(self) -> dict:
@@ -413,7 +447,10 @@ class AeroelasticAirfoil(Fmi2Slave):
 
     def _library(self):
         if self._adapter is None:
-            self._adapter = load_library(self.resources)
+            adapter = load_library(self.resources)
+            if tuple(adapter.OUTPUT_NAMES) != tuple(OUTPUTS):  # get_real indexes by position
+                raise RuntimeError(f"the library's outputs {adapter.OUTPUT_NAMES} are not the FMU's")
+            self._adapter = adapter
         return self._adapter
 
     def _search_dirs(self) -> list[str]:
@@ -457,6 +494,39 @@ class AeroelasticAirfoil(Fmi2Slave):
         return root
 
     # -- status channel -------------------------------------------------------
+    @property
+    def _status(self) -> int:
+        """Worst status recorded since the front last asked (kept in the channel once bound)."""
+        ch = self._channel
+        return ch.status if ch is not None else self._status_value
+
+    @_status.setter
+    def _status(self, value: int) -> None:
+        if self._channel is not None:
+            self._channel.status = value
+        else:
+            self._status_value = value
+
+    def _bind_channel(self, address: str) -> None:
+        """Use the front's channel at ``address`` (a decimal string), see :class:`_Channel`."""
+        ch = _Channel.from_address(int(address))
+        status = self._status
+        ch.magic = 0
+        ch.valid = 0
+        ch.n = len(self._output_vrs)
+        ch.vr[: ch.n] = self._output_vrs
+        ch.status = status
+        self._channel = ch
+        ch.magic = CHANNEL_MAGIC
+
+    def _publish(self, values) -> None:
+        """Hand the outputs at the current state to the front (answered from memory until the
+        front's next state-changing call)."""
+        ch = self._channel
+        if ch is not None:
+            ch.value[: len(values)] = values
+            ch.valid = 1
+
     def _fail(self, message: str) -> None:
         self._status = max(self._status, int(Fmi2Status.error))
         self._message = message
@@ -542,6 +612,7 @@ class AeroelasticAirfoil(Fmi2Slave):
                     "continuing from the FMU's state"
                 )
             s.advance(step_size)
+            self._publish(s.output_values())
             return True
         except Exception as exc:
             self._phase = "error"
@@ -590,6 +661,13 @@ class AeroelasticAirfoil(Fmi2Slave):
             return [bad] * len(vrs)
 
     def get_real(self, vrs):
+        s = self._session
+        if s is not None:  # the common request: outputs only
+            slot = self._output_slot
+            if all(vr in slot for vr in vrs):
+                values = s.output_values()
+                self._publish(values)
+                return [values[slot[vr]] for vr in vrs]
         return self._get(vrs, Real, float, math.nan)
 
     def get_integer(self, vrs):
@@ -673,6 +751,12 @@ class AeroelasticAirfoil(Fmi2Slave):
         self._set(vrs, [bool(v) for v in values], Boolean)
 
     def set_string(self, vrs, values):
+        if len(vrs) == 1 and vrs[0] == CHANNEL_VR:
+            try:
+                self._bind_channel(values[0])
+            except Exception as exc:
+                self._fail(f"binding the front's channel failed: {type(exc).__name__}: {exc}")
+            return
         self._fail("the model has no String variables")
 
     # -- FMI: state ------------------------------------------------------------------

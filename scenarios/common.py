@@ -13,6 +13,7 @@ given (``"local"`` starts a ``LocalCluster`` on loopback).
 from __future__ import annotations
 
 import csv
+import ctypes
 import json
 import math
 import os
@@ -90,6 +91,11 @@ class FmuRunner:
         self.used = False
         self.t = 0.0
         self._out_vrs = [self.vars[n].valueReference for n in OUTPUTS]
+        # preallocated arguments of fmpy's low-level fmi2GetReal: the outputs are read after
+        # every step, and building ctypes arrays per call (FMU2Slave.getReal) costs ~1.5 us
+        self._vr_array = (ctypes.c_uint * len(OUTPUTS))(*self._out_vrs)
+        self._out_buffer = (ctypes.c_double * len(OUTPUTS))()
+        self._out_view = np.ctypeslib.as_array(self._out_buffer)
 
     def vr(self, name: str) -> int:
         return self.vars[name].valueReference
@@ -126,7 +132,12 @@ class FmuRunner:
             self.fmu.setReal([self.vr(k)], [float(v)])
 
     def outputs(self) -> np.ndarray:
-        return np.array(self.fmu.getReal(self._out_vrs))
+        """The OUTPUTS now (a fresh array)."""
+        self._read_outputs()
+        return self._out_view.copy()
+
+    def _read_outputs(self) -> None:
+        self.fmu.fmi2GetReal(self.fmu.component, self._vr_array, len(OUTPUTS), self._out_buffer)
 
     def advance(self, dt: float) -> None:
         self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=dt)
@@ -135,20 +146,20 @@ class FmuRunner:
     def run(self, t_end: float, dt: float, record_from: float = 0.0) -> Trajectory:
         """Step to t_end (from the current time) and record the outputs after ``record_from``."""
         n = int(round((t_end - self.t) / dt))
-        rows, ts = [], []
-        if self.t >= record_from:
-            rows.append(self.outputs())
-            ts.append(self.t)
         t0 = self.t
+        times = t0 + dt * np.arange(n + 1)
+        first = int(np.searchsorted(times, record_from - 1e-12))  # first recorded point
+        Y = np.empty((n + 1 - first, len(OUTPUTS)))
+        if first == 0:
+            Y[0] = self.outputs()
+        do_step, read, view = self.fmu.doStep, self._read_outputs, self._out_view
         for i in range(1, n + 1):
-            self.fmu.doStep(currentCommunicationPoint=t0 + (i - 1) * dt, communicationStepSize=dt)
-            t = t0 + i * dt
-            if t >= record_from - 1e-12:
-                rows.append(self.outputs())
-                ts.append(t)
+            do_step(t0 + (i - 1) * dt, dt)
+            if i >= first:
+                read()
+                Y[i - first] = view
         self.t = t0 + n * dt
-        Y = np.array(rows).reshape(len(rows), len(OUTPUTS))
-        return Trajectory(np.array(ts), {name: Y[:, j] for j, name in enumerate(OUTPUTS)})
+        return Trajectory(times[first:], {name: Y[:, j] for j, name in enumerate(OUTPUTS)})
 
     def get_state(self):
         return self.fmu.getFMUstate()

@@ -52,3 +52,19 @@ def fmu_path(tmp_path_factory) -> Path:
     path = build_fmu.build(tmp_path_factory.mktemp("fmu"), verbose=False)
     os.environ["AIRFOIL_FMU"] = str(path)  # the scenario drivers (and their worker processes) use it
     return path
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(fmu_path, tmp_path_factory) -> Path:
+    """The FMU extracted once (fmpy.extract), for FMU2Slave instances."""
+    from fmpy import extract
+
+    return Path(extract(str(fmu_path), str(tmp_path_factory.mktemp("fmu_extracted"))))
+
+
+@pytest.fixture(scope="session")
+def md(fmu_path):
+    """The FMU's model description (fmpy.read_model_description)."""
+    from fmpy import read_model_description
+
+    return read_model_description(str(fmu_path))

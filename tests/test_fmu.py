@@ -30,7 +30,7 @@ if str(ROOT) not in sys.path:
 
 
 fmpy = pytest.importorskip("fmpy")
-from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
+from fmpy import simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 
 pytestmark = pytest.mark.skipif(
@@ -61,16 +61,6 @@ PARAMETERS = (
 from fmu_instance import FMI_ERROR, OUTPUTS, Instance  # noqa: E402
 
 # -- fixtures -------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="session")
-def fmu_dir(fmu_path, tmp_path_factory) -> Path:
-    return Path(extract(str(fmu_path), tmp_path_factory.mktemp("fmu_extracted")))
-
-
-@pytest.fixture(scope="session")
-def md(fmu_path):
-    return read_model_description(str(fmu_path))
 
 
 @pytest.fixture(scope="session")

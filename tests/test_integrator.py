@@ -181,3 +181,34 @@ def test_loads_rows_equal_the_circulation_formula(lco_system):
     m = s.U * Ga @ s.G1 + Gd @ s.G2
     L = s.loads(y, yd, g)
     assert L["l"] == pytest.approx(l, rel=1e-12) and L["m"] == pytest.approx(m, rel=1e-12)
+
+
+@pytest.mark.parametrize("alpha_s", [math.radians(0.5), 0.0])
+def test_eigen_coordinate_loads_equal_the_physical_formula(U_L, alpha_s):
+    """PiecewiseIntegrator.loads (what the FMU reports) = Eq. (30) of (y, f(y), gust), in every
+    region, with inputs and a gust, after a change of U and after a restore."""
+    stiff = ar.PitchStiffness(alpha_s=alpha_s, eta_k=3.0)
+    s = ar.aeroelastic_system(0.5 * U_L, stiffness=stiff)
+    it = ar.PiecewiseIntegrator(s, _y0(s))
+    seen = set()
+
+    def check():
+        sys_, y = it.system, it.y
+        ref = sys_.loads(y, sys_.derivative(y, it.force_ext, it.moment_ext, it.gust), it.gust)
+        l, m = it.loads()
+        scale = max(abs(ref["l"]), abs(ref["m"]))
+        assert abs(l - ref["l"]) <= 1e-12 * scale and abs(m - ref["m"]) <= 1e-12 * scale
+        seen.add(it.region)
+
+    for k in range(300):
+        if k == 100:
+            it.set_inputs(1e-3, -2e-3, 0.02)
+        if k == 200:
+            it.set_system(ar.aeroelastic_system(0.7 * U_L, stiffness=stiff))
+        if k == 250:
+            snap = it.snapshot()
+        it.advance(0.25)
+        check()
+    it.restore(snap)  # a snapshot of the same system (another region, inputs cached)
+    check()
+    assert seen == ({-1, 0, 1} if alpha_s else {1})

@@ -128,16 +128,6 @@ def child_lines(proc, tag: str) -> list:
 
 
 @pytest.fixture(scope="module")
-def fmu_dir(fmu_path, tmp_path_factory) -> Path:
-    return Path(extract(str(fmu_path), str(tmp_path_factory.mktemp("robust_fmu"))))
-
-
-@pytest.fixture(scope="module")
-def md(fmu_path):
-    return read_model_description(str(fmu_path))
-
-
-@pytest.fixture(scope="module")
 def start(md) -> dict:
     return md_start(md)
 

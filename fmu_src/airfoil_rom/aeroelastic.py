@@ -193,7 +193,7 @@ class AeroelasticSystem:
         generalised forces ``Qh`` = -l/(pi mu r^2), ``Qa`` = m/(pi mu r^2) of Eq. (6).
         ``gust`` (scalar or per sample) is the gust g = w_g/U_inf, held constant.
         """
-        Ly, Lyd, Lg = self._load_rows
+        Ly, Lyd, Lg = self.load_rows
         lm = np.asarray(y, dtype=float) @ Ly + np.asarray(ydot, dtype=float) @ Lyd
         lm = lm + np.multiply.outer(np.asarray(gust, dtype=float), Lg)
         l, m = lm[..., 0], lm[..., 1]
@@ -202,7 +202,7 @@ class AeroelasticSystem:
         return {"l": l, "m": m, "cl": l / U**2, "cm": m / (2 * U**2), "Qh": -k * l, "Qa": k * m}
 
     @cached_property
-    def _load_rows(self):
+    def load_rows(self):
         """(n, 2), (n, 2), (2,): [l, m] = y @ Ly + y' @ Lyd + g Lg, the loads of Eq. (30) as rows."""
         U = self.U
         FG1 = np.column_stack([self.F1, self.G1])

@@ -323,23 +323,32 @@ class CoSimSession:
         self._outputs = None
         self.integrator.advance(dt)
 
-    def outputs(self) -> dict[str, float]:
-        """h/b, alpha, their tau-rates, c_l, c_m (elastic axis) and Qh, Qa of Eq. (6), now."""
-        if self._outputs is None:
+    def output_values(self) -> list[float]:
+        """The outputs in the order of :data:`OUTPUT_NAMES`, now (computed once per state)."""
+        out = self._outputs
+        if out is None:
             integ, s = self.integrator, self.system
-            y = integ.y
-            loads = s.loads(y, integ.derivative(), integ.gust)
-            self._outputs = {
-                "h": float(y[s.i_h]),
-                "alpha": float(y[s.i_alpha]),
-                "hdot": float(y[s.i_hdot]),
-                "alphadot": float(y[s.i_alphadot]),
-                "lift": float(loads["cl"]),
-                "moment": float(loads["cm"]),
-                "Qh": float(loads["Qh"]),
-                "Qa": float(loads["Qa"]),
-            }
-        return self._outputs
+            i = s.i_h  # h, alpha, their rates are the last four states
+            out = integ.y[i : i + 4].tolist()
+            l, m = integ.loads()
+            U2 = s.U * s.U
+            k = 1.0 / (math.pi * s.section.mu * s.section.r_alpha**2)
+            out += [
+                l / U2,
+                m / (2.0 * U2),
+                -k * l,
+                k * m,
+            ]
+            self._outputs = out
+        return out
+
+    def outputs(self) -> dict[str, float]:
+        """h/b, alpha, their tau-rates, c_l, c_m (elastic axis) and Qh, Qa of Eq. (6), now.
+
+        The loads are those of :meth:`AeroelasticSystem.loads` (Eq. 30), evaluated in the
+        integrator's eigen-coordinates (:meth:`PiecewiseIntegrator.loads`).
+        """
+        return dict(zip(OUTPUT_NAMES, self.output_values(), strict=True))
 
     # -- snapshots ------------------------------------------------------------
     def snapshot(self) -> SessionState:

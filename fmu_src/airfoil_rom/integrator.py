@@ -117,6 +117,7 @@ class _Region:
     c_h: np.ndarray  # row of V giving h
     linear: bool = False  # no cubic term: exact propagation
     steps: dict = field(default_factory=dict)
+    loads_eig: tuple | None = None  # (W (3, m), w_g): [l, m, alpha] = Re(W z), + w_g g(alpha) + const
 
 
 @dataclass
@@ -205,6 +206,7 @@ class PiecewiseIntegrator:
             )
         self._regions = regions
         self._chat = {}
+        self._load_const = {}
 
     def _region_data(self, r: int) -> _Region:
         return self._regions[0 if r == 0 else 1]
@@ -565,6 +567,44 @@ class PiecewiseIntegrator:
         for i in range(n):
             self._advance_step(h)
             self.t = t0 + (i + 1) * h
+
+    def loads(self) -> tuple[float, float]:
+        """(l, m) of Eq. (30) at the current state, as :meth:`AeroelasticSystem.loads` of
+        (y, y', gust) but evaluated directly in the region's eigen-coordinates.
+
+        [l, m] = y Ly + y' Lyd + g Lg is linear in z and in the cubic term g(alpha):
+        with y = Re(V z) + T_g g and y' = Re(V (D z + e_t g(alpha) + c_hat)) it is
+        Re(W z) + w_g g(alpha) + const, W = Ly^T V + Lyd^T V D and w_g = Lyd^T Re(V e_t)
+        per region, the constant per region and inputs. One small mat-vec (W with the
+        row c_alpha appended, for alpha) instead of forming y and y' (the FMU evaluates
+        the loads after every communication step).
+        """
+        r = self.region
+        reg = self._region_data(r)
+        Ly, Lyd, Lg = self.system.load_rows
+        rows = reg.loads_eig
+        if rows is None:
+            W = np.vstack([Ly.T @ reg.V + Lyd.T @ (reg.V * reg.D), reg.c_a])
+            rows = (W, (Lyd.T @ (reg.V @ reg.e_t).real).tolist())
+            reg.loads_eig = rows
+        key = (r, self.force_ext, self.moment_ext, self.gust)
+        c = self._load_const.get(key)
+        if c is None:
+            c = Lyd.T @ (reg.V @ self._const_hat(r)).real
+            if self.gust:
+                c = c + Ly.T @ (self.system.T_g * self.gust) + self.gust * Lg
+            c = c.tolist()
+            if len(self._load_const) > 16:
+                self._load_const.clear()
+            self._load_const[key] = c
+        l, m, alpha = (rows[0] @ self.z).real.tolist()
+        l += c[0]
+        m += c[1]
+        if r != 0:
+            g = self._g(alpha, r)
+            l += rows[1][0] * g
+            m += rows[1][1] * g
+        return l, m
 
     def derivative(self, y: np.ndarray | None = None) -> np.ndarray:
         """y' at the current (or given physical) state, with the current inputs held.
