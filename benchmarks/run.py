@@ -211,6 +211,11 @@ def main(argv=None) -> int:
                 )
             )
             figures[f"c_over_b_{tag}_{dt}"] = t_c / ref_b
+            if dt == 0.05:
+                # against (b) at output step 0.1: the FMU at step 0.05 takes twice its internal steps
+                figures[f"c_over_b01_{tag}_0.05"] = t_c / t_b
+                figures[f"us_per_step_c_{tag}_0.05"] = 1e6 * t_c / round(tau / dt)
+                figures[f"us_per_step_b05_{tag}"] = 1e6 * t_b05 / round(tau / dt)
 
         def sim_fmu():
             return simulate_fmu(
@@ -300,9 +305,14 @@ def main(argv=None) -> int:
         f"target (b) >= 10x (a) at <= 1e-3 deg: {figures['speedup_b_periodic']:.1f}x at "
         f"{figures['accuracy_b_periodic_deg']:.1e} deg"
     )
-    print(
-        f"target (c) step 0.05 <= 2x (b) (b' on the same 0.05 grid): {figures['c_over_b_periodic_0.05']:.2f}x"
-    )
+    for tag in ("periodic", "chaotic"):
+        r = figures[f"c_over_b_{tag}_0.05"]
+        print(
+            f"target (c) step 0.05 <= 2x (b), {tag}: {r:.2f}x (b') on the same 0.05 grid "
+            f"({'met' if r <= 2 else 'NOT met'}; {figures[f'us_per_step_c_{tag}_0.05']:.1f} against "
+            f"{figures[f'us_per_step_b05_{tag}']:.1f} us per step), "
+            f"{figures[f'c_over_b01_{tag}_0.05']:.2f}x (b) at output step 0.1 (half the steps)"
+        )
     print(f"target sweep per point >= 30x shorter than one (a) run: {figures['sweep_per_point_vs_a']:.0f}x")
     if args.json:
         with open(args.json, "w") as f:

@@ -58,10 +58,17 @@ outputs holding the state at the bound. The instance stays usable for
 fmi2GetXXX, fmi2SetFMUstate, fmi2Terminate, fmi2Reset and fmi2FreeInstance.
 pythonfmu's own binary cannot return fmi2Error (an exception becomes fmi2Fatal
 and frees the instance); the build puts a small native front in front of it
-that asks the slave for the status it recorded - ``get_integer`` /
-``get_string`` on the reserved value references :data:`STATUS_VR` and
-:data:`MESSAGE_VR`, which are not model variables - and passes the error
-message to the importer's logger even with debug logging off. The front also
+that returns the status the slave recorded during each call and passes the
+error message (``get_string`` on the reserved value reference
+:data:`MESSAGE_VR`, not a model variable) to the importer's logger even with
+debug logging off. The front and the slave share a small channel in memory
+(:class:`_Channel`, bound through ``set_string`` on :data:`CHANNEL_VR`): the
+slave keeps its recorded status there, so the front reads it without a call
+into Python (without the channel it asks ``get_integer`` on :data:`STATUS_VR`),
+and the slave publishes its outputs there after each step, so that an
+fmi2GetReal of outputs is answered from memory until the next call that may
+change them (a set of an input or of U, a step, a state restore, a reset...),
+which the front marks before passing it on. The front also
 stops pythonfmu 0.7.0's library from writing into freed memory at process exit
 (its static Python-state holder is reset from an ELF destructor after the C++
 exit handlers destroyed it), which otherwise aborts hosts at exit at random

@@ -17,9 +17,7 @@ import numpy as np
 import pytest
 from fmu_instance import FMI_ERROR, OUTPUTS, Instance
 
-pytestmark = pytest.mark.skipif(
-    "sys.platform != 'linux'", reason="the status front is built for Linux only"
-)
+pytestmark = pytest.mark.skipif("sys.platform != 'linux'", reason="the status front is built for Linux only")
 
 
 def _slave(name: str, old=None):
@@ -141,3 +139,27 @@ def test_a_failed_step_is_not_served_and_reports_its_error(fmu_dir, md, U_L):
     assert c.real == n + 1 and abs(alpha) <= np.radians(60.0)  # the slave answers: the state at the bound
     assert c.integer == 0
     inst.close()
+
+
+def test_without_the_front_the_slave_keeps_status_and_outputs_in_python(counted, fmu_dir):
+    """The slave class driven directly (no front, no channel): the fallback paths give the same
+    outputs as the FMU, and the status is taken through get_integer on STATUS_VR."""
+    inst, c = counted
+    cls = type(c.slave)
+    module = __import__(cls.__module__)
+    direct = cls(instance_name=_name(), resources=str(fmu_dir / "resources"))
+    assert direct._channel is None
+    direct.setup_experiment(0.0)
+    direct.enter_initialization_mode()
+    direct.exit_initialization_mode()
+    vrs = inst.vr(*OUTPUTS)
+    got = []
+    for k in range(20):
+        assert direct.do_step(0.05 * k, 0.05)
+        got.append(direct.get_real(vrs))
+    assert np.array_equal(np.array(got), inst.run(0.05, 20)[1:])
+    assert direct.get_integer([module.STATUS_VR]) == [0]
+    assert direct.do_step(1.0, -0.05) is False
+    assert direct.get_integer([module.STATUS_VR]) == [FMI_ERROR]
+    assert direct.get_integer([module.STATUS_VR]) == [0]  # taken
+    assert "step size must be positive" in direct.get_string([module.MESSAGE_VR])[0]
