@@ -496,8 +496,25 @@ FORWARD_ARRAY(GetBoolean, fmi2Boolean, 0)
 FORWARD_ARRAY(SetReal, const fmi2Real, 1)
 FORWARD_ARRAY(SetInteger, const fmi2Integer, 1)
 FORWARD_ARRAY(SetBoolean, const fmi2Boolean, 1)
-FORWARD_ARRAY(SetString, const fmi2String, 1)
 #undef FORWARD_ARRAY
+
+EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                const fmi2String value[])
+{
+    CHECK(c);
+#ifdef SHIM_CHANNEL_VR
+    /* only the front offers the channel: an address from the importer would be written to */
+    for (size_t i = 0; i < nvr; ++i) {
+        if (vr != NULL && vr[i] == SHIM_CHANNEL_VR) {
+            log_raw(SHIM(c), fmi2Error, "logStatusError",
+                    "fmi2SetString: the value reference is reserved by the FMU");
+            return fmi2Error;
+        }
+    }
+#endif
+    touch(SHIM(c));
+    return post(SHIM(c), F.SetString(SHIM(c)->inner, vr, nvr, value));
+}
 
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                               fmi2Real value[])

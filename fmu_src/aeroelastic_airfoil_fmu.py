@@ -514,6 +514,9 @@ class AeroelasticAirfoil(Fmi2Slave):
         else:
             self._status_value = value
 
+    def _under_front(self) -> bool:
+        return sys.platform.startswith("linux") and bool(self._build.get("status_front"))
+
     def _bind_channel(self, address: str) -> None:
         """Use the front's channel at ``address`` (a decimal string), see :class:`_Channel`."""
         ch = _Channel.from_address(int(address))
@@ -758,7 +761,9 @@ class AeroelasticAirfoil(Fmi2Slave):
         self._set(vrs, [bool(v) for v in values], Boolean)
 
     def set_string(self, vrs, values):
-        if len(vrs) == 1 and vrs[0] == CHANNEL_VR:
+        # only under the front, which offers its own memory and refuses the reserved reference
+        # from importers (pythonfmu's bare binary would pass any address on)
+        if len(vrs) == 1 and vrs[0] == CHANNEL_VR and self._under_front():
             try:
                 self._bind_channel(values[0])
             except Exception as exc:

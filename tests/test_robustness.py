@@ -1306,6 +1306,8 @@ def _misuse_cases(fdir, md, reference) -> dict:
             "Real of an Integer": status_of(lambda: inst.fmu.getReal(inst.vr("n_chord"))),
             "Integer of a Real": status_of(lambda: inst.fmu.getInteger(inst.vr("mu"))),
             "setString": status_of(lambda: inst.fmu.setString([0], ["x"])),
+            # the front's reserved reference with a made-up address: refused, nothing written
+            "setString of the channel": status_of(lambda: inst.fmu.setString([0x7FFF0002], ["4096"])),
         }
         return {"statuses": sts, "log": inst.errors(), "then_runs": same_as_reference(inst)}
 
@@ -1441,6 +1443,7 @@ MISUSE_EXPECT = {
         set(r["statuses"].values()) == {FMI_ERROR}
         and "alpha is an output and cannot be set" in r["log"]
         and "no variable has value reference 9999" in r["log"]
+        and "the value reference is reserved" in r["log"]
         and r["then_runs"]
     ),
     "setupExperiment with a NaN start time": lambda r: (
