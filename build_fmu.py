@@ -314,6 +314,13 @@ static void log_raw(Shim *s, fmi2Status status, const char *category, const char
     free(buf);
 }
 
+/* Ask the slave (a call into Python) for the status it recorded, which it then forgets. */
+static fmi2Status query_status(Shim *s, fmi2Integer *recorded)
+{
+    const fmi2ValueReference vr = SHIM_STATUS_VR;
+    return F.GetInteger(s->inner, &vr, 1, recorded);
+}
+
 /* The worst of the call's own status and the status the slave recorded during it. */
 static fmi2Status post_ex(Shim *s, fmi2Status st, int fetch_message)
 {
@@ -326,8 +333,7 @@ static fmi2Status post_ex(Shim *s, fmi2Status st, int fetch_message)
     } else
 #endif
     {
-        const fmi2ValueReference vr = SHIM_STATUS_VR;
-        fmi2Status q = F.GetInteger(s->inner, &vr, 1, &recorded);
+        fmi2Status q = query_status(s, &recorded);
         if (q >= fmi2Error) return q;
     }
     if (recorded <= (fmi2Integer)st || recorded > (fmi2Integer)fmi2Error) return st;
@@ -373,9 +379,8 @@ static void attach_channel(Shim *s)
     if (st <= fmi2Warning && s->mem->magic == SHIM_CHANNEL_MAGIC) {
         s->chan = s->mem;
     } else if (st < fmi2Error) { /* not bound: drop what the slave recorded about it */
-        const fmi2ValueReference svr = SHIM_STATUS_VR;
         fmi2Integer recorded = 0;
-        F.GetInteger(s->inner, &svr, 1, &recorded);
+        query_status(s, &recorded);
     }
 #else
     (void)s;

@@ -226,6 +226,8 @@ OUTPUTS = {
     "Qh": Var("generalised aerodynamic plunge force of Eq. (6), -L b/k_alpha"),
     "Qa": Var("generalised aerodynamic pitch moment of Eq. (6), M_ea/k_alpha"),
 }
+#: position of each output in the library's output_values() (checked against OUTPUT_NAMES)
+_OUTPUT_INDEX = {name: i for i, name in enumerate(OUTPUTS)}
 #: outputs that depend on the inputs at the same instant (through the state derivative)
 FEEDTHROUGH_OUTPUTS = ("lift", "moment", "Qh", "Qa")
 #: outputs that the gust input changes at once (the state offset y = y_hat + T_g gust)
@@ -393,7 +395,7 @@ class AeroelasticAirfoil(Fmi2Slave):
         self._register_all()
         vr_of = {v.name: vr for vr, v in self.vars.items()}
         self._output_vrs = [vr_of[name] for name in OUTPUTS]
-        self._output_slot = {vr: i for i, vr in enumerate(self._output_vrs)}
+        self._output_slot = {vr_of[name]: i for name, i in _OUTPUT_INDEX.items()}
 
     # -- set-up -------------------------------------------------------------
     def _default_values(self) -> dict:
@@ -646,7 +648,7 @@ class AeroelasticAirfoil(Fmi2Slave):
 
     def _output(self, name: str) -> float:
         if self._session is not None:
-            return self._session.outputs()[name]
+            return self._session.output_values()[_OUTPUT_INDEX[name]]
         if name in INITIAL_FROM:  # before initialization: the initial conditions
             return float(self._values[INITIAL_FROM[name]])
         values = self._parameter_values()  # loads need the model: build it once
@@ -658,7 +660,7 @@ class AeroelasticAirfoil(Fmi2Slave):
             )
         pre = self._pre_session[1]
         pre.set_inputs(self._values["force_ext"], self._values["moment_ext"], self._values["gust"])
-        return pre.outputs()[name]
+        return pre.output_values()[_OUTPUT_INDEX[name]]
 
     def _get(self, vrs, kind, convert, bad):
         try:

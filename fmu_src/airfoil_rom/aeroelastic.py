@@ -197,9 +197,14 @@ class AeroelasticSystem:
         lm = np.asarray(y, dtype=float) @ Ly + np.asarray(ydot, dtype=float) @ Lyd
         lm = lm + np.multiply.outer(np.asarray(gust, dtype=float), Lg)
         l, m = lm[..., 0], lm[..., 1]
-        U = self.U
+        cl, cm, Qh, Qa = self.load_coefficients(l, m)
+        return {"l": l, "m": m, "cl": cl, "cm": cm, "Qh": Qh, "Qa": Qa}
+
+    def load_coefficients(self, l, m):
+        """(c_l, c_m, Qh, Qa) from l, m of Eq. (30), scalars or arrays (see :meth:`loads`)."""
+        U2 = self.U * self.U
         k = 1.0 / (np.pi * self.section.mu * self.section.r_alpha**2)
-        return {"l": l, "m": m, "cl": l / U**2, "cm": m / (2 * U**2), "Qh": -k * l, "Qa": k * m}
+        return l / U2, m / (2.0 * U2), -k * l, k * m
 
     @cached_property
     def load_rows(self):

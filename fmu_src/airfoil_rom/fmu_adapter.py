@@ -330,15 +330,7 @@ class CoSimSession:
             integ, s = self.integrator, self.system
             i = s.i_h  # h, alpha, their rates are the last four states
             out = integ.y[i : i + 4].tolist()
-            l, m = integ.loads()
-            U2 = s.U * s.U
-            k = 1.0 / (math.pi * s.section.mu * s.section.r_alpha**2)
-            out += [
-                l / U2,
-                m / (2.0 * U2),
-                -k * l,
-                k * m,
-            ]
+            out += s.load_coefficients(*integ.loads())
             self._outputs = out
         return out
 
