@@ -66,3 +66,27 @@ def entry(publish: str | None = "all"):
         return call
 
     return wrap
+
+
+def set_derivatives(slave, vrs, values, variable, input_causality) -> None:
+    """fmi2SetRealInputDerivatives of order 1 (the front checked the value references, the order and
+    the values): each derivative to the slave's ``input_rate_changed`` (``variable(vr)`` the Real
+    variable), a refused one logged; then the outputs are published."""
+    previous = getattr(CURRENT, "slave", None)
+    CURRENT.slave = slave
+    try:
+        for vr, value in zip(vrs, values, strict=True):
+            var = variable(vr)
+            if var.causality != input_causality:
+                slave.fail(f"setRealInputDerivatives: {var.name} is not an input")
+                continue
+            try:
+                slave.input_rate_changed(var.name, float(value))
+            except ValueError as exc:
+                slave.fail(f"invalid input derivative: {exc}")
+    except Exception as exc:
+        slave.fail(f"setRealInputDerivatives failed: {type(exc).__name__}: {exc}")
+    finally:
+        CURRENT.slave = previous
+        if slave._channel is not None:
+            slave.publish(outputs_only=True)

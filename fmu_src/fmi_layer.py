@@ -565,26 +565,8 @@ class Slave(states.StateMixin, Fmi2Slave):
         self._set(vrs, values, Real)
 
     def _set_derivatives(self, vrs, values) -> None:
-        """fmi2SetRealInputDerivatives of order 1 (the front checked the value references, the
-        order and the values): each derivative to :meth:`input_rate_changed`, a refused one logged."""
-        previous = getattr(_CURRENT, "slave", None)
-        _CURRENT.slave = self
-        try:
-            for vr, value in zip(vrs, values, strict=True):
-                var = self.variable(vr, Real)
-                if var.causality != Fmi2Causality.input:
-                    self.fail(f"setRealInputDerivatives: {var.name} is not an input")
-                    continue
-                try:
-                    self.input_rate_changed(var.name, float(value))
-                except ValueError as exc:
-                    self.fail(f"invalid input derivative: {exc}")
-        except Exception as exc:
-            self.fail(f"setRealInputDerivatives failed: {type(exc).__name__}: {exc}")
-        finally:
-            _CURRENT.slave = previous
-            if self._channel is not None:
-                self.publish(outputs_only=True)
+        """fmi2SetRealInputDerivatives of order 1 (checked by the front): ``fmi_calls.set_derivatives``."""
+        calls.set_derivatives(self, vrs, values, lambda vr: self.variable(vr, Real), Fmi2Causality.input)
 
     def set_integer(self, vrs, values):
         self._set(vrs, values, Integer)

@@ -85,7 +85,8 @@ class CSystem(ctypes.Structure):
     _fields_ = [(n, ctypes.c_int) for n in _SYSTEM_INTS]
     _fields_ += [(n, ctypes.c_double) for n in ("U", "dx", "hinge", "inv_inertia")]
     _fields_ += [(n, _D) for n in ("A_bar", "B_bar", "A0", "A_lin", "e", "B_in", "B_g", "T_g", "B_ghat")]
-    _fields_ += [(n, _D) for n in ("Ga_g", "Ly", "Lyd")] + [("Lg", ctypes.c_double * 3), ("Lgd", ctypes.c_double * 3)]
+    _fields_ += [(n, _D) for n in ("Ga_g", "Ly", "Lyd")]
+    _fields_ += [("Lg", ctypes.c_double * 3), ("Lgd", ctypes.c_double * 3)]
     _fields_ += [(n, _D) for n in ("B_G", "T_G", "B_Ghat", "Ga_G", "Lg_G", "Lgd_G", "x_colloc", "delays")]
     _fields_ += [("block_", _VP), ("capacity_", ctypes.c_size_t)]
 
