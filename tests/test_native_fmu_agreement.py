@@ -258,3 +258,37 @@ def test_convected_gust_ramp_through_the_fmu_equals_the_library_on_the_same_kern
     alpha = np.array(alpha)
     assert np.abs(alpha).max() > 1e-4  # the gust moves the section
     assert np.abs(np.array(mine) - alpha).max() <= 1e-11 * np.abs(alpha).max()
+
+
+@pytest.mark.parametrize("convected", [True, False], ids=["convected", "uniform"])
+@pytest.mark.parametrize("derivatives", [True, False], ids=["with derivatives", "without"])
+def test_gust_loads_agree_with_the_pythonfmu_fmu(native, fmu_dir, md, convected, derivatives):
+    """The gust's loads of docs/gust.md (the slope load rows, the front one element wide, the central
+    rate, the uniform gust's first-order hold, the rule that a derivative lasts until the next set)
+    through both FMUs: a sine gust set at each step with its derivative, or without (the hold), on
+    the paper's section at 0.5 U_L; every output within the issue's bounds. A force derivative set
+    once keeps acting over the whole run in both."""
+    start = dict(gust_convected=convected, speed_ratio=0.5, alpha0=0.0)
+    n, w = 3000, 0.6
+
+    def drive(fmu_dir, md):
+        inst = Instance(fmu_dir, md, start_values=start)
+        vrs, gust = inst.vr(*NAMES), inst.vr("gust")
+        inst.fmu.setRealInputDerivatives(inst.vr("force_ext"), [1], [1e-6])
+        out = np.empty((n, len(vrs)))
+        for i in range(n):
+            t = i * DT
+            inst.set(gust=0.02 * math.sin(w * t))
+            if derivatives:
+                inst.fmu.setRealInputDerivatives(gust, [1], [0.02 * w * math.cos(w * t)])
+            inst.fmu.doStep(t, DT)
+            out[i] = inst.fmu.getReal(vrs)
+        assert inst.errors() == "", inst.errors()
+        inst.close()
+        return out
+
+    mine, theirs = drive(*native), drive(fmu_dir, md)
+    d = np.abs(mine - theirs).max(axis=0)
+    assert d[0] <= TOL_ALPHA and d[1] <= TOL_LIFT, dict(zip(NAMES, d, strict=True))
+    assert np.all(d <= 1e-8 * (np.abs(theirs).max(axis=0) + 1.0)), dict(zip(NAMES, d, strict=True))
+    assert np.abs(theirs[:, 1]).max() > 1e-2  # the gust loads the section

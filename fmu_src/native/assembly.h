@@ -55,10 +55,12 @@ typedef struct {
     double *Ga_g;          /* M: bound circulation per unit gust */
     double *Ly, *Lyd;      /* n x 3: [l, m, m_h] = y Ly + y' Lyd + g Lg */
     double Lg[3];
+    double Lgd[3];         /* the gust rate's row: [l, m, m_h] += g' Lgd (y' physical; docs/gust.md 2) */
     /* convected gust (gust_convected = 1), else NULL: one column per collocation point */
     double *B_G, *T_G, *B_Ghat; /* n x M */
     double *Ga_G;          /* M x M */
     double *Lg_G;          /* M x 3: [l, m, m_h] += g_vec Lg_G */
+    double *Lgd_G;         /* M x 3: [l, m, m_h] += g_vec' Lgd_G, the per-point rate rows */
     double *x_colloc;      /* M: collocation points (semichords from mid-chord) */
     double *delays;        /* M: (x_i + 1) / U, the convection delays from the leading edge */
     void *block_;          /* the one allocation holding the arrays (owned) */
@@ -85,10 +87,10 @@ void nat_system_free(nat_system *s);
 
 /* The load rows of the input slopes for the kernel's ak_set_slope_load_rows: Ls (n_inputs x 3,
  * n_inputs = 4 + M with the convected gust, else 4; channels force_ext, moment_ext, gust, flap_cmd,
- * then the gust at each collocation point), [l, m, m_h] += u' Ls. This is the place of the gust
- * rate's load rows (the uniform gust's in row 2, each point's in row 4 + i; force, moment and flap
- * command have none), which the gust physics adds; zeros until then, as the library's
- * airfoil_rom.piecewise.input_slope_load_rows. */
+ * then the gust at each collocation point), [l, m, m_h] += u' Ls: the gust rate's load rows for
+ * the kernel's held derivative, AeroelasticSystem.held_rate_load_rows as the library's
+ * airfoil_rom.piecewise.input_slope_load_rows passes them: row 2 r_g = Lyd^T T_g + Lgd, row 4 + i
+ * r_G[i] = T_G[:, i]^T Lyd + Lgd_G[i]; force, moment and flap command have none (zeros). */
 void nat_slope_load_rows(const nat_system *s, int n_inputs, double *Ls);
 
 /* The hinge (a panel edge) that airfoil_rom.flap.flap_geometry moves a requested hinge to, and

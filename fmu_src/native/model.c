@@ -82,6 +82,8 @@ static void start_values(nat_model *m)
         m->v[i] = nat_variables[i].start;
     }
     memset(m->du, 0, sizeof m->du);
+    m->hold = 0;
+    m->hold_target = 0.0;
     m->phase = FMU_INSTANTIATED;
     m->start_time = 0.0;
     m->warned_time = 0;
@@ -173,6 +175,11 @@ fmi2Status nat_model_exit(nat_model *m)
     m->pre = NULL;
     m->run = run;
     m->v[NV_U] = run->U;
+    for (int c = 0; c < AK_CHANNELS; ++c) { /* derivatives given before initialization (they stay) */
+        if (m->du[c] != 0.0 && nat_run_input_rate(run, c, m->du[c]) != NAT_OK) {
+            return nat_error(m, "model set-up failed: out of memory for the convected gust's delay line");
+        }
+    }
     m->out_valid = 0;
     fmi2Status st = fmi2OK;
     if (nat_flutter(m, m->v, &U_L, &why, msg, sizeof msg) != NAT_OK) {
@@ -344,13 +351,6 @@ static fmi2Status lattice_value(nat_model *m, int slot, double value)
 
 static int is_lattice(int slot) { return slot == NV_n_chord || slot == NV_n_wake || slot == NV_relaxation; }
 
-static void input_values(const nat_model *m, double *u)
-{
-    for (int c = 0; c < AK_CHANNELS; ++c) {
-        u[c] = m->v[input_slot[c]];
-    }
-}
-
 /* fmi_layer.Slave.set_value */
 fmi2Status nat_model_set(nat_model *m, int slot, double value)
 {
@@ -365,16 +365,27 @@ fmi2Status nat_model_set(nat_model *m, int slot, double value)
             return nat_error(m, "invalid input: %s must be finite, got %s; it stays %s", var->name,
                              nat_repr(value, r_val, sizeof r_val), nat_repr(old, r_old, sizeof r_old));
         }
+        int c = 0;
+        while (input_slot[c] != slot) {
+            ++c;
+        }
         m->v[slot] = value;
-        if (m->run != NULL) { /* AeroelasticAirfoil.inputs_changed */
-            double u[AK_CHANNELS];
-            input_values(m, u);
-            if (nat_run_inputs(m->run, u, msg, sizeof msg) != NAT_OK) {
+        if (m->run != NULL) { /* AeroelasticAirfoil.input_changed: CoSimSession.set_input */
+            int uniform_gust = c == 2 && !m->run->convected; /* checked only: the hold takes the gust to it */
+            int rc = uniform_gust ? nat_check_range(msg, sizeof msg, var->name, value, 1, -NATIVE_GUST_LIMIT, 0, 1,
+                                                    NATIVE_GUST_LIMIT, 0)
+                                  : nat_run_input(m->run, c, value, msg, sizeof msg);
+            if (rc != NAT_OK) {
                 m->v[slot] = old;
                 return nat_error(m, "invalid input: %s; it stays %s", msg, nat_repr(old, r_old, sizeof r_old));
             }
+            if (uniform_gust) {
+                m->hold = 1;
+                m->hold_target = value;
+            }
             m->out_valid = 0;
         }
+        m->du[c] = 0.0; /* a set of the value ends its derivative */
         return fmi2OK;
     }
     if (is_pre_run(m)) {
@@ -405,6 +416,23 @@ fmi2Status nat_model_set_derivative(nat_model *m, int slot, double value)
             if (!isfinite(value)) {
                 return nat_error(m, "fmi2SetRealInputDerivatives: the derivative of %s must be finite, got %s",
                                  nat_variables[slot].name, nat_repr(value, r, sizeof r));
+            }
+            if (m->run != NULL) { /* CoSimSession.set_input_rate: linear from now on */
+                if (c == 3 && value != 0.0 && !m->run->flap) {
+                    return nat_error(m, "invalid input derivative: the derivative %g of flap_cmd needs the flap: set "
+                                     "the parameter flap = true (flap = false is the paper's model without a flap, "
+                                     "where flap_cmd must be 0)", value);
+                }
+                if (c == 2 && m->hold) { /* the hold ends at the value set, from which the gust goes on */
+                    ak_get_inputs(m->run->k, m->run->u0, m->run->u1);
+                    m->run->u0[2] = m->hold_target;
+                    ak_set_inputs(m->run->k, m->run->u0, m->run->u1);
+                    m->hold = 0;
+                }
+                if (nat_run_input_rate(m->run, c, value) != NAT_OK) {
+                    return nat_error(m, "fmi2SetRealInputDerivatives: out of memory for the convected gust's delay line");
+                }
+                m->out_valid = 0;
             }
             m->du[c] = value;
             return fmi2OK;

@@ -73,7 +73,9 @@ typedef struct {
     char name[256];
     nat_basis basis;
     double v[NATIVE_N_VARIABLES]; /* every variable by slot; integers and Booleans exactly */
-    double du[AK_CHANNELS];       /* input derivatives for the next fmi2DoStep (order 1) */
+    double du[AK_CHANNELS];       /* input derivatives (order 1) set since the last set of the value */
+    int hold;                     /* the uniform gust's causal first-order hold is on (docs/gust.md 4.3) */
+    double hold_target;           /* its target: the value set */
     int phase;                    /* FmuPhase */
     double start_time;
     int warned_time;
@@ -133,6 +135,10 @@ void nat_run_free(nat_run *r);
 /* session.set_inputs: the four inputs' checks and their values in the kernel (the convected gust
  * at the leading edge); NAT_EINVAL with the message, nothing changed */
 int nat_run_inputs(nat_run *r, const double *inputs, char *msg, size_t len);
+/* CoSimSession.set_input / set_input_rate: one input's value (held; the uniform gust by the hold,
+ * done by the caller) or its derivative (linear from now on), in the kernel */
+int nat_run_input(nat_run *r, int channel, double value, char *msg, size_t len);
+int nat_run_input_rate(nat_run *r, int channel, double rate);
 /* The run at another U, continuing from the state of r (set_speed); NULL with the message. */
 nat_run *nat_run_at(nat_model *m, const nat_run *r, const double *values, double U, int *code, char *msg,
                     size_t len);

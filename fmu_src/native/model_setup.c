@@ -177,8 +177,13 @@ static ak_kernel *make_kernel(const nat_run *r, int *status)
     if (*status == AK_OK) {
         *status = ak_set_slope_load_rows(k, r->Ls);
     }
-    if (*status == AK_OK && r->convected) {
-        *status = ak_line_setup(k, s->x_colloc, NULL, r->U);
+    if (*status == AK_OK && r->convected) { /* the front one element wide: dx/U (gust_front_width) */
+        double *width = malloc(sizeof(double) * (size_t)s->n_chord);
+        for (int i = 0; width != NULL && i < s->n_chord; ++i) {
+            width[i] = s->dx / r->U;
+        }
+        *status = width == NULL ? AK_NO_MEMORY : ak_line_setup(k, s->x_colloc, width, r->U);
+        free(width);
     }
     if (*status != AK_OK) {
         ak_free(k);
@@ -317,6 +322,43 @@ int nat_run_inputs(nat_run *r, const double *u, char *msg, size_t len)
     if (ak_line_leading_edge(r->k, u[2], 0.0) != AK_OK) {
         return nat_fail(msg, len, NAT_ENOMEM, "out of memory for the convected gust's delay line");
     }
+    return NAT_OK;
+}
+
+int nat_run_input(nat_run *r, int c, double value, char *msg, size_t len)
+{
+    int rc = nat_check_range(msg, len, nat_variables[input_slot[c]].name, value, 1, -nat_input_limit[c], 0, 1,
+                             nat_input_limit[c], 0);
+    if (rc != NAT_OK) {
+        return rc;
+    }
+    if (c == 3 && value != 0.0 && !r->flap) {
+        return nat_fail(msg, len, NAT_EINVAL, "flap_cmd = %g needs the flap: set the parameter flap = true (flap = "
+                        "false is the paper's model without a flap, where flap_cmd must be 0)", value);
+    }
+    if (c == 2 && r->convected) {
+        return ak_line_leading_edge(r->k, value, 0.0) == AK_OK
+                   ? NAT_OK
+                   : nat_fail(msg, len, NAT_ENOMEM, "out of memory for the convected gust's delay line");
+    }
+    ak_get_inputs(r->k, r->u0, r->u1);
+    r->u0[c] = value;
+    r->u1[c] = 0.0;
+    ak_set_inputs(r->k, r->u0, r->u1);
+    return NAT_OK;
+}
+
+int nat_run_input_rate(nat_run *r, int c, double rate)
+{
+    if (c == 2 && r->convected) { /* the leading-edge gust's: from its value now */
+        double sc[5];
+        ak_line_get(r->k, sc, NULL, NULL);
+        return ak_line_leading_edge(r->k, sc[2] + sc[3] * (ak_time(r->k) - sc[1]), rate) == AK_OK ? NAT_OK
+                                                                                                  : NAT_ENOMEM;
+    }
+    ak_get_inputs(r->k, r->u0, r->u1);
+    r->u1[c] = rate;
+    ak_set_inputs(r->k, r->u0, r->u1);
     return NAT_OK;
 }
 

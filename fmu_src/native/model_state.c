@@ -4,13 +4,14 @@
  *
  * Layout (the host's byte order, little-endian on every platform built; 8-byte fields aligned):
  *   0   8  magic "AFNATFS\x1a"          36  4  zero
- *   8   4  format version (1)          40  8  start time
+ *   8   4  format version (2)          40  8  start time
  *   12  4  header size (64)            48  4  number of values (the parameters and inputs)
  *   16  8  total size                  52  4  1 if a run follows (the kernel's state), else 0
  *   24  8  FNV-1a of the GUID          56  8  size of the kernel's state
  *   32  4  phase (FmuPhase)
- *   64  ... the values (doubles, by value reference), the 4 input derivatives of the next step,
- *           the kernel's state (ak_state_save), the CRC-32 of every byte before it, 4 zero bytes.
+ *   64  ... the values (doubles, by value reference), the 4 input derivatives (set since the last
+ *           set of each value), the uniform gust's hold (on 0/1, target), the kernel's state
+ *           (ak_state_save), the CRC-32 of every byte before it, 4 zero bytes.
  * The CRC is a damage check (truncation, corruption), not a proof of origin: anyone can recompute
  * it. What makes a state acceptable is the content: every field is checked against this instance
  * (its fixed parameters, the model's validation, the speed, the inputs and the kernel's own state
@@ -65,7 +66,11 @@ static uint64_t guid_hash(void)
     return h;
 }
 
-static size_t total_size(size_t kernel_bytes) { return HEADER + 8 * ((size_t)n_stored() + AK_CHANNELS) + kernel_bytes + 8; }
+#define INPUT_WORDS (AK_CHANNELS + 2) /* the derivatives, the hold's flag and target */
+static size_t total_size(size_t kernel_bytes)
+{
+    return HEADER + 8 * ((size_t)n_stored() + INPUT_WORDS) + kernel_bytes + 8;
+}
 
 size_t nat_state_size_max(const nat_model *m)
 {
@@ -73,7 +78,7 @@ size_t nat_state_size_max(const nat_model *m)
      * it (gust_convected is then a fixed parameter that a state must share) */
     int pre_run = m->phase == FMU_INSTANTIATED || m->phase == FMU_INITIALIZATION;
     size_t n = NATIVE_N_WAKE + 6, M = pre_run || m->v[NV_gust_convected] != 0.0 ? NATIVE_N_CHORD : 0;
-    size_t line = M ? 5 + 3 * M + (size_t)AK_KNOT_SIZE * AK_STATE_MAX_KNOTS : 0;
+    size_t line = M ? 5 + 3 * M + (size_t)AK_KNOT_SIZE * AK_STATE_MAX_KNOTS + 2 + M : 0; /* + rate window */
     return total_size(32 + 8 * (2 + 2 * n + 2 * (AK_CHANNELS + M) + line));
 }
 
@@ -107,7 +112,7 @@ nat_state *nat_state_get(nat_model *m)
         return NULL;
     }
     s->size = size;
-    header_t h = {{0}, 1, HEADER, size, guid_hash(), m->phase, 0, m->start_time, n_stored(), m->run != NULL, kb};
+    header_t h = {{0}, 2, HEADER, size, guid_hash(), m->phase, 0, m->start_time, n_stored(), m->run != NULL, kb};
     memcpy(h.magic, MAGIC, sizeof MAGIC);
     memcpy(s->bytes, &h, sizeof h);
     double *d = (double *)(void *)(s->bytes + HEADER);
@@ -117,7 +122,9 @@ nat_state *nat_state_get(nat_model *m)
         }
     }
     memcpy(d, m->du, sizeof m->du);
-    d += AK_CHANNELS;
+    d[AK_CHANNELS] = m->hold;
+    d[AK_CHANNELS + 1] = m->hold_target;
+    d += INPUT_WORDS;
     if (m->run != NULL && ak_state_save(m->run->k, d, kb, NULL) != AK_OK) {
         nat_state_free(s);
         nat_error(m, "getFMUstate failed: more than %d changes of the convected gust in flight", AK_STATE_MAX_KNOTS);
@@ -134,6 +141,7 @@ typedef struct {
     header_t h;
     double v[NATIVE_N_VARIABLES]; /* the state's values by slot (NaN where not stored) */
     double du[AK_CHANNELS];
+    double hold, hold_target;
     const unsigned char *kernel;
 } decoded;
 
@@ -163,7 +171,7 @@ static int decode(const nat_state *s, decoded *o, char *msg, size_t len)
     }
     memcpy(&o->h, s->bytes, sizeof o->h);
     const header_t *h = &o->h;
-    if (memcmp(h->magic, MAGIC, sizeof MAGIC) != 0 || h->version != 1 || h->header != HEADER || h->zero != 0) {
+    if (memcmp(h->magic, MAGIC, sizeof MAGIC) != 0 || h->version != 2 || h->header != HEADER || h->zero != 0) {
         return refuse(msg, len, "not a state of this FMU (magic, format version %u or header size %u)", h->version,
                       h->header);
     }
@@ -196,7 +204,15 @@ static int decode(const nat_state *s, decoded *o, char *msg, size_t len)
         }
     }
     memcpy(o->du, d, sizeof o->du);
-    o->kernel = (const unsigned char *)(d + AK_CHANNELS);
+    o->hold = d[AK_CHANNELS];
+    o->hold_target = d[AK_CHANNELS + 1];
+    o->kernel = (const unsigned char *)(d + INPUT_WORDS);
+    if (!((o->hold == 0.0 && o->hold_target == 0.0) || (o->hold == 1.0 && fabs(o->hold_target) <= NATIVE_GUST_LIMIT))) {
+        return refuse(msg, len, "the state's hold of the gust (%g, target %g) is not valid", o->hold, o->hold_target);
+    }
+    if (!h->has_run && o->hold != 0.0) {
+        return refuse(msg, len, "the state holds the gust's first-order hold but no run");
+    }
     for (int c = 0; c < AK_CHANNELS; ++c) {
         if (!isfinite(o->du[c])) {
             return refuse(msg, len, "the state's derivative of %s is not finite", nat_variables[input_slot[c]].name);
@@ -255,6 +271,12 @@ static int check_loaded(const nat_run *r, ak_kernel *k, const decoded *o, char *
     }
     for (int c = 0; c < AK_CHANNELS; ++c) {
         double held = r->convected && c == 2 ? sc[2] + sc[3] * (t - sc[1]) : r->u0[c];
+        if (c == 2 && o->hold != 0.0) {
+            if (r->convected) {
+                return refuse(msg, len, "the state holds the uniform gust's first-order hold with the convected gust");
+            }
+            held = o->hold_target; /* the value set, which the hold takes the gust to */
+        }
         u[c] = o->v[input_slot[c]];
         if (r->convected && c == 2 && (r->u0[2] != 0.0 || r->u1[2] != 0.0)) {
             return refuse(msg, len, "the state's uniform gust is not 0 with the convected gust");
@@ -391,6 +413,8 @@ fmi2Status nat_state_set(nat_model *m, const nat_state *s)
         }
     }
     memcpy(m->du, o.du, sizeof m->du);
+    m->hold = o.hold != 0.0;
+    m->hold_target = o.hold_target;
     m->start_time = o.h.start_time;
     m->phase = o.h.phase;
     m->out_valid = 0;

@@ -1,4 +1,4 @@
-/* The native FMU's step (see model.h): the input derivatives of the step as the kernel's slopes,
+/* The native FMU's step (see model.h): the inputs' ramps checked and the uniform gust's hold,
  * the bounded advance, divergence as fmi2Discard (fmi_layer.Slave.do_step, AeroelasticAirfoil.step,
  * CoSimSession.set_input_rates; the messages are the slave's). */
 #include <math.h>
@@ -8,61 +8,60 @@
 
 static const int input_slot[AK_CHANNELS] = {NV_force_ext, NV_moment_ext, NV_gust, NV_flap_cmd};
 
-/* The input derivatives of this step as the kernel's slopes (session.set_input_rates): the
- * derivatives given since the last step, 0 for the others (held), after the check that the ramps
- * end inside the inputs' ranges; -1 if refused. The slopes stay in the kernel after the step (the
- * samples then are the left limits of the step just completed) until the next step or a new value. */
+/* CoSimSession._check_ramps and the uniform gust's hold (PiecewiseIntegrator.advance): the inputs
+ * are the kernel's, with their slopes (the derivatives stay until the next set of the value); a ramp
+ * that would leave an input's range refuses the step (-1). With the hold, channel 2's slope over
+ * this step is (target - value now)/dt. Returns 1. */
 static int apply_slopes(nat_model *m, double dt)
 {
     nat_run *r = m->run;
     double sc[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+    ak_get_inputs(r->k, r->u0, r->u1);
+    if (r->convected) {
+        ak_line_get(r->k, sc, NULL, NULL);
+    }
     for (int c = 0; c < AK_CHANNELS; ++c) {
-        double from = m->v[input_slot[c]], end = from + m->du[c] * dt, lim = nat_input_limit[c];
-        if (m->du[c] != 0.0 && c == 3 && !r->flap) {
-            nat_error(m, "doStep refused: the derivative %g of flap_cmd needs the flap: set the parameter flap = "
-                      "true (flap = false is the paper's model without a flap, where flap_cmd must be 0)", m->du[c]);
-            return -1;
+        double from = r->u0[c], rate = r->u1[c], lim = nat_input_limit[c];
+        if (c == 2 && r->convected) {
+            from = sc[2] + sc[3] * (ak_time(r->k) - sc[1]), rate = sc[3];
+        }
+        double end = c == 2 && m->hold ? m->hold_target : from + rate * dt;
+        if (c == 2 && m->hold) {
+            from = 0.0, rate = 0.0;
         }
         if (!(fabs(end) <= lim)) {
             nat_error(m, "doStep refused: the derivative %g of %s takes it from %g to %g at the end of the step, "
-                      "outside its valid range [%g, %g]", m->du[c], nat_variables[input_slot[c]].name, from, end, -lim,
+                      "outside its valid range [%g, %g]", rate, nat_variables[input_slot[c]].name, from, end, -lim,
                       lim);
             return -1;
         }
     }
-    int change = 0, active = 0;
-    ak_get_inputs(r->k, r->u0, r->u1);
-    for (int c = 0; c < AK_CHANNELS; ++c) {
-        double want = r->convected && c == 2 ? 0.0 : m->du[c];
-        change |= r->u1[c] != want;
-        active |= want != 0.0;
-        r->u1[c] = want;
-    }
-    if (change) {
+    if (m->hold) {
+        r->u1[2] = (m->hold_target - r->u0[2]) / dt;
         ak_set_inputs(r->k, r->u0, r->u1);
     }
-    if (r->convected) {
-        ak_line_get(r->k, sc, NULL, NULL);
-        if (sc[3] != m->du[2] && ak_line_leading_edge(r->k, m->v[NV_gust], m->du[2]) != AK_OK) {
-            nat_error(m, "doStep failed: out of memory for the convected gust's delay line");
-            return -1;
-        }
-    }
-    return active || (r->convected && m->du[2] != 0.0); /* the inputs ramp over this step */
+    return 1;
 }
 
-/* after a step with slopes: the inputs' values are where their ramps ended */
-static void ramped_values(nat_model *m)
+/* after a step: the inputs' values are where their ramps ended (the hold's end is its target) */
+static void ramped_values(nat_model *m, int ok)
 {
     nat_run *r = m->run;
     double sc[5];
     ak_get_inputs(r->k, r->u0, r->u1);
+    if (m->hold && ok) {
+        r->u0[2] = m->hold_target; /* exactly; its slope stays for the samples */
+        ak_set_inputs(r->k, r->u0, r->u1);
+    }
     for (int c = 0; c < AK_CHANNELS; ++c) {
         m->v[input_slot[c]] = r->u0[c];
     }
     if (r->convected) {
         ak_line_get(r->k, sc, NULL, NULL);
         m->v[NV_gust] = sc[2] + sc[3] * (ak_time(r->k) - sc[1]);
+    }
+    if (m->hold) {
+        m->v[NV_gust] = m->hold_target;
     }
 }
 
@@ -91,10 +90,7 @@ fmi2Status nat_model_step(nat_model *m, double current, double dt)
     }
     ak_info info = {0.0, 0.0, 0.0};
     int rc = ak_advance(r->k, dt, &info);
-    if (slopes) {
-        ramped_values(m);
-    }
-    memset(m->du, 0, sizeof m->du);
+    ramped_values(m, rc == AK_OK);
     m->out_valid = 0;
     if (rc == AK_OK) {
         return st;

@@ -5,9 +5,11 @@
  * (xi the distance upstream of the knot, q_k = slope_k/U), and knot k sits at x_k(t) = x_ref +
  * U (t - t_ref). Collocation point i (at x_i) follows the pattern of the last knot that passed it:
  *     g_i(t) = value_k + q_k (x_k(t) - x_i),   g_i'(t) = q_k U,
- * so with a constant U, g_i(t) = g_LE(t - (x_i + 1)/U). A jump of the leading-edge value may be
- * spread over a front width w_i (a time, per point; 0 = a step) as a linear ramp from the
- * arrival - w_i/2 to the arrival + w_i/2. A change of U moves the knots on from where they are.
+ * so with a constant U, g_i(t) = g_LE(t - (x_i + 1)/U). Each knot (a jump of the leading-edge
+ * value or a change of its slope) may be spread over a front width w_i (a time, per point; 0 = a
+ * step) as a linear ramp from the arrival - w_i/2 to the arrival + w_i/2, from the point's value at
+ * the ramp's start to the knot's pattern at its end. A change of U moves the knots on from where
+ * they are.
  * Each change of a point's value or slope is an event the integrator stops at.
  *
  * Knot layout (AK_KNOT_SIZE doubles): t_ref, x_ref, value, q, jump, next point, phase (0: the
@@ -35,7 +37,10 @@ static double knot_x(const ak_line *L, const double *kn, double t) { return kn[K
 
 static double ramp_width(const ak_line *L, const double *kn, int i)
 {
-    return kn[K_JUMP] != 0.0 ? L->width[i] : 0.0;
+    /* every knot, a jump or a change of slope alone: the element's mean of a kinked pattern ramps
+     * too, and a jump of rounding size (a host's secant) must not switch the treatment */
+    (void)kn;
+    return L->width[i];
 }
 
 static double arrival(const ak_line *L, const double *kn)
@@ -81,16 +86,12 @@ int ak_line_setup(ak_kernel *k, const double *x, const double *width, double U)
     L->seq = 0.0;
     L->n_knots = 0;
     L->on = 1;
+    ak_window_off(k);
     return AK_OK;
 }
 
-static int reserve(ak_line *L, int n)
+static int grow(ak_line *L, int cap)
 {
-    if (n <= L->cap)
-        return AK_OK;
-    int cap = L->cap;
-    while (cap < n)
-        cap *= 2;
     double *p = realloc(L->knots, sizeof(double) * (size_t)cap * AK_KNOT_SIZE);
     if (!p)
         return AK_NO_MEMORY;
@@ -99,10 +100,24 @@ static int reserve(ak_line *L, int n)
     return AK_OK;
 }
 
+int ak_line_reserve(ak_kernel *k, int n)
+{
+    /* room for n knots in the line and in its scratch copy (the central rate's peek) */
+    ak_line *L = &k->line;
+    if (n <= L->cap)
+        return AK_OK;
+    int cap = L->cap;
+    while (cap < n)
+        cap *= 2;
+    if (grow(&k->win.peek, cap) != AK_OK)
+        return AK_NO_MEMORY;
+    return grow(L, cap);
+}
+
 static int emit(ak_kernel *k, double value, double slope, double jump)
 {
     ak_line *L = &k->line;
-    if (reserve(L, L->n_knots + 1) != AK_OK)
+    if (ak_line_reserve(k, L->n_knots + 1) != AK_OK)
         return AK_NO_MEMORY;
     double *kn = L->knots + (size_t)L->n_knots * AK_KNOT_SIZE;
     kn[K_T] = k->t;
@@ -130,6 +145,18 @@ int ak_line_leading_edge(ak_kernel *k, double value, double slope)
     double now = L->le_value + L->le_slope * (k->t - L->le_t);
     if (value == now && slope == L->le_slope)
         return AK_OK;
+    double *last = L->n_knots ? L->knots + (size_t)(L->n_knots - 1) * AK_KNOT_SIZE : NULL;
+    if (last && last[K_T] == k->t && last[K_SEQ] == L->seq - 1.0 && last[K_X] == -1.0) {
+        /* a second change at the same time (a value, then its rate): one knot, its jump from the
+         * segment before the first (no event of it has happened: its ramp starts later) */
+        last[K_JUMP] = value - (last[K_VALUE] - last[K_JUMP]);
+        last[K_VALUE] = value;
+        last[K_Q] = slope / L->U;
+        last[K_PHASE] = first_phase(L, last, 0);
+        L->le_value = value;
+        L->le_slope = slope;
+        return AK_OK;
+    }
     return emit(k, value, slope, value - now);
 }
 
@@ -141,13 +168,12 @@ static const double *find_knot(const ak_line *L, double seq)
     return NULL;
 }
 
-static double ramp_slope(const ak_kernel *k, const double *kn, int i)
+static double ramp_slope(const ak_line *L, const double *kn, int i, double t, const double *u0p)
 {
-    /* towards the pattern's value at the ramp's end, from the point's value now */
-    const ak_line *L = &k->line;
+    /* towards the pattern's value at the ramp's end, from the point's value now (time t) */
     double t_end = arrival(L, kn) + 0.5 * ramp_width(L, kn, i);
     double target = kn[K_VALUE] + kn[K_Q] * (knot_x(L, kn, t_end) - L->x[i]);
-    return t_end > k->t ? (target - k->u0[AK_CHANNELS + i]) / (t_end - k->t) : 0.0;
+    return t_end > t ? (target - u0p[i]) / (t_end - t) : 0.0;
 }
 
 int ak_line_speed(ak_kernel *k, double U)
@@ -159,6 +185,7 @@ int ak_line_speed(ak_kernel *k, double U)
     if (U == L->U)
         return AK_OK;
     ak_rereference(k);
+    ak_window_off(k); /* the point signals' times change: the last window's rate no longer applies */
     for (int j = 0; j < L->n_knots; ++j) {
         double *kn = L->knots + (size_t)j * AK_KNOT_SIZE;
         kn[K_X] = knot_x(L, kn, k->t);
@@ -172,15 +199,16 @@ int ak_line_speed(ak_kernel *k, double U)
     }
     for (int i = 0; i < k->cfg.n_points; ++i) {
         const double *kn = L->ramping[i] != 0.0 ? find_knot(L, L->latest[i]) : NULL;
-        k->u1[AK_CHANNELS + i] = kn ? ramp_slope(k, kn, i) : L->q[i] * U;
+        k->u1[AK_CHANNELS + i] = kn ? ramp_slope(L, kn, i, k->t, k->u0 + AK_CHANNELS) : L->q[i] * U;
     }
     update_slopes_flag(k);
     return AK_OK;
 }
 
-double ak_line_next_event(const ak_kernel *k)
+double ak_line_next_event(const ak_kernel *k) { return ak_line_next_event_of(&k->line); }
+
+double ak_line_next_event_of(const ak_line *L)
 {
-    const ak_line *L = &k->line;
     double best = INFINITY;
     for (int j = 0; j < L->n_knots; ++j) {
         double t = event_time(L, L->knots + (size_t)j * AK_KNOT_SIZE);
@@ -194,28 +222,36 @@ int ak_line_apply(ak_kernel *k, double t_lim)
 {
     /* apply, in order of time (then emission), every event at or before t_lim; the inputs must
      * be referenced to the current time (ak_rereference) */
-    ak_line *L = &k->line;
-    int changed = 0, M = k->cfg.n_points;
+    int changed = ak_line_apply_to(&k->line, k->cfg.n_points, k->u0 + AK_CHANNELS, k->u1 + AK_CHANNELS, k->t, t_lim);
+    if (changed)
+        update_slopes_flag(k);
+    return changed;
+}
+
+int ak_line_apply_to(ak_line *L, int M, double *u0p, double *u1p, double t, double t_lim)
+{
+    /* the events of line L at or before t_lim on the point values u0p (at time t) and slopes u1p */
+    int changed = 0;
     for (;;) {
         int best = -1;
         double tb = INFINITY;
         for (int j = 0; j < L->n_knots; ++j) {
-            double t = event_time(L, L->knots + (size_t)j * AK_KNOT_SIZE);
-            if (t < tb) {
-                tb = t;
+            double te = event_time(L, L->knots + (size_t)j * AK_KNOT_SIZE);
+            if (te < tb) {
+                tb = te;
                 best = j;
             }
         }
         if (best < 0 || !(tb <= t_lim))
             break;
         double *kn = L->knots + (size_t)best * AK_KNOT_SIZE;
-        int i = (int)kn[K_NEXT], c = AK_CHANNELS + i;
+        int i = (int)kn[K_NEXT];
         changed = 1;
         if (kn[K_PHASE] == 0.0) { /* the ramp starts */
             if (kn[K_SEQ] > L->latest[i]) {
                 L->latest[i] = kn[K_SEQ];
                 L->ramping[i] = 1.0;
-                k->u1[c] = ramp_slope(k, kn, i);
+                u1p[i] = ramp_slope(L, kn, i, t, u0p);
             }
             kn[K_PHASE] = 1.0;
             continue;
@@ -224,8 +260,8 @@ int ak_line_apply(ak_kernel *k, double t_lim)
             L->latest[i] = kn[K_SEQ];
             L->ramping[i] = 0.0;
             L->q[i] = kn[K_Q];
-            k->u0[c] = kn[K_VALUE] + kn[K_Q] * (knot_x(L, kn, k->t) - L->x[i]);
-            k->u1[c] = kn[K_Q] * L->U;
+            u0p[i] = kn[K_VALUE] + kn[K_Q] * (knot_x(L, kn, t) - L->x[i]);
+            u1p[i] = kn[K_Q] * L->U;
         }
         if (i + 1 < M) {
             kn[K_NEXT] = i + 1;
@@ -235,8 +271,6 @@ int ak_line_apply(ak_kernel *k, double t_lim)
             L->n_knots--;
         }
     }
-    if (changed)
-        update_slopes_flag(k);
     return changed;
 }
 
@@ -286,7 +320,7 @@ int ak_line_set(ak_kernel *k, const double *scalars, const double *points, const
     for (int i = 0; i < 3 * M; ++i)
         if (!isfinite(points[i]))
             return AK_BAD_ARGUMENT;
-    if (reserve(L, n_knots) != AK_OK)
+    if (ak_line_reserve(k, n_knots) != AK_OK)
         return AK_NO_MEMORY;
     L->U = scalars[0];
     L->le_t = scalars[1];
@@ -301,5 +335,6 @@ int ak_line_set(ak_kernel *k, const double *scalars, const double *points, const
     if (n_knots)
         memcpy(L->knots, knots, sizeof(double) * (size_t)n_knots * AK_KNOT_SIZE);
     L->n_knots = n_knots;
+    ak_window_off(k);
     return AK_OK;
 }

@@ -10,7 +10,8 @@
  * without a flap; a delay line at another speed than the kernel's, knots emitted after the
  * state's time, out of emission order, with a next point the front has not reached or has
  * passed (to 1e-9 in x), points whose slope is not their pattern's or whose value is not that
- * of the knot in flight that governs them. Nothing is read before the sizes are checked and
+ * of the knot in flight that governs them, a rate window (the central rate of the loads) that is not
+ * off or a positive step with finite values. Nothing is read before the sizes are checked and
  * nothing of the kernel changes unless the whole state is accepted.
  */
 #include <math.h>
@@ -22,7 +23,7 @@
 #include "kernel_internal.h"
 
 #define STATE_MAGIC 0x54534b41u /* "AKST" */
-#define STATE_VERSION 1u
+#define STATE_VERSION 2u /* 2: the central rate's window */
 #define HEADER_BYTES 32
 /* positions on the chord agree to this (semichords): rounding of x_ref + U (t - t_ref) */
 #define X_TOL 1e-9
@@ -38,7 +39,7 @@ enum { K_T, K_X, K_VALUE, K_Q, K_JUMP, K_NEXT, K_PHASE, K_SEQ };
 static size_t doubles_for(const ak_kernel *k, int m, size_t n_knots)
 {
     size_t M = (size_t)k->cfg.n_points, n = 2 + 2 * (size_t)m + 2 * (size_t)k->n_in;
-    return M ? n + 5 + 3 * M + AK_KNOT_SIZE * n_knots : n;
+    return M ? n + 5 + 3 * M + AK_KNOT_SIZE * n_knots + 2 + M : n; /* + window: on, h, mid */
 }
 
 size_t ak_state_size(const ak_kernel *k)
@@ -74,6 +75,9 @@ int ak_state_save(const ak_kernel *k, void *buf, size_t cap, size_t *written)
     if (k->cfg.n_points) {
         int M = k->cfg.n_points;
         ak_line_get(k, d, d + 5, d + 5 + 3 * M);
+        double *w = d + 5 + 3 * (size_t)M + AK_KNOT_SIZE * (size_t)k->line.n_knots;
+        memset(w, 0, sizeof(double) * (size_t)(2 + M));
+        w[0] = ak_rate_window_get(k, w + 1, w + 2);
     }
     if (written)
         *written = size;
@@ -115,7 +119,7 @@ typedef struct {
     state_header h;
     double t, n_events;
     const cplx *z;
-    const double *u0, *u1, *scalars, *points, *knots;
+    const double *u0, *u1, *scalars, *points, *knots, *window;
 } view;
 
 static int read_view(const ak_kernel *k, const void *buf, size_t size, view *v, char *msg, size_t len)
@@ -153,6 +157,7 @@ static int read_view(const ak_kernel *k, const void *buf, size_t size, view *v, 
     v->scalars = v->u1 + k->n_in;
     v->points = v->scalars + 5;
     v->knots = v->points + 3 * k->cfg.n_points;
+    v->window = v->knots + AK_KNOT_SIZE * (size_t)h->n_knots;
     return AK_OK;
 }
 
@@ -213,7 +218,7 @@ static int check_knots(const ak_kernel *k, const view *v, char *msg, size_t len)
                        kn[K_PHASE]);
         /* next point i: its ramp's start (phase 0) or end is due, point i - 1's end is past; events
          * may be applied up to 1e-12 max(1, |t|) early (ak_advance) */
-        int i = (int)kn[K_NEXT], ramp = kn[K_JUMP] != 0.0;
+        int i = (int)kn[K_NEXT], ramp = 1; /* every knot ramps (gustline.c) */
         double pos = kn[K_X] + U * (t - kn[K_T]), tol = X_TOL + 2.0 * U * tol_t;
         double half = ramp ? 0.5 * U * w[i] : 0.0, before = i ? x[i - 1] + (ramp ? 0.5 * U * w[i - 1] : 0.0) : -1.0;
         double ahead = kn[K_PHASE] == 0.0 ? x[i] - half : x[i] + half;
@@ -239,8 +244,15 @@ static int check_line(const ak_kernel *k, const view *v, char *msg, size_t len)
     int rc = check_knots(k, v, msg, len);
     if (rc != AK_OK)
         return rc;
+    const double *w = v->window;
+    if (w[0] != 0.0 && w[0] != 1.0)
+        return bad(msg, len, "kernel state: the rate window's flag is %g (0 or 1)", w[0]);
+    if (w[0] == 1.0 ? !(w[1] > 0.0 && isfinite(w[1]) && all_finite(w + 2, (size_t)M)) : (w[1] != 0.0))
+        return bad(msg, len, "kernel state: the rate window's step %g or its values are not valid", w[1]);
     for (int i = 0; i < M; ++i) {
         int c = AK_CHANNELS + i;
+        if (w[0] == 0.0 && w[2 + i] != 0.0)
+            return bad(msg, len, "kernel state: the rate window is off but holds the value %g", w[2 + i]);
         if (!is_count(latest[i], -1.0, sc[4] - 1.0) || (ramping[i] != 0.0 && ramping[i] != 1.0))
             return bad(msg, len, "kernel state: point %d follows knot %g (ramping %g)", i, latest[i], ramping[i]);
         const double *kn = knot_of(v, latest[i]);
@@ -248,6 +260,13 @@ static int check_line(const ak_kernel *k, const view *v, char *msg, size_t len)
             if (!kn)
                 return bad(msg, len, "kernel state: point %d ramps towards knot %g, which is not in flight", i,
                            latest[i]);
+            /* the ramp ends on the knot's pattern (gustline.c, ramp_slope) */
+            double t_end = kn[K_T] + (k->line.x[i] - kn[K_X]) / sc[0] + 0.5 * k->line.width[i];
+            double target = kn[K_VALUE] + kn[K_Q] * (kn[K_X] + sc[0] * (t_end - kn[K_T]) - k->line.x[i]);
+            double end = v->u0[c] + v->u1[c] * (t_end - v->t);
+            if (t_end > v->t && !(fabs(end - target) <= 1e-9 * fmax(1.0, fabs(target))))
+                return bad(msg, len, "kernel state: point %d ramps to %.17g, not to %.17g of the knot it ramps "
+                           "towards", i, end, target);
             continue;
         }
         if (v->u1[c] != q[i] * sc[0])
@@ -291,5 +310,7 @@ int ak_state_load(ak_kernel *k, const void *buf, size_t size, char *msg, size_t 
     ak_set_inputs(k, v.u0, v.u1);
     ak_set_raw_state(k, v.t, v.h.region, (const double *)(const void *)v.z);
     k->n_events = (long)v.n_events;
+    if (M)
+        ak_rate_window_set(k, v.window[0] != 0.0, v.window[1], v.window + 2);
     return AK_OK;
 }
