@@ -125,6 +125,7 @@ def load_library(resources) -> SimpleNamespace:
         codec=load("cosim.state_codec"),
         check=load("cosim.state_check"),
         integrator=load("integrator"),
+        kernel=load("kernel_binding"),
     )
 
 
@@ -253,17 +254,36 @@ class AeroelasticAirfoil(fmi_layer.Slave):
                 f"{max_step:g}; one fmi2DoStep takes at most {MAX_INTERNAL_STEPS} (split the step, or "
                 "raise max_step)"
             )
-        s = self._session
         try:
-            s.advance(dt)
+            self._session.advance(dt)
         except ValueError as exc:  # an input's ramp would leave its range: nothing was done
             raise fmi_layer.StepRefused(str(exc)) from None
         finally:  # the inputs read back where their ramps are (also after a divergence)
-            values = s.input_values()
-            if any(values[n] != self.values[n] for n in values):
-                self.values.update(values)
-                vr_of = {v.name: vr for vr, v in self.vars.items()}
-                self._store([vr_of[n] for n in values], [values[n] for n in values])
+            self._read_back_inputs()
+
+    def _read_back_inputs(self) -> None:
+        values = self._session.input_values()
+        if any(values[n] != self.values[n] for n in values):
+            self.values.update(values)
+            vr_of = {v.name: vr for vr, v in self.vars.items()}
+            self._store([vr_of[n] for n in values], [values[n] for n in values])
+
+    def fast_path(self):
+        """The front takes a plain step itself (fmi_layer.Slave.fast_path): the run's kernel when
+        the session says a step needs nothing of Python (:meth:`CoSimSession.fast_path`)."""
+        fast = self._session.fast_path() if self._session is not None else None
+        if fast is None:
+            return None
+        entry = self._lib.kernel.entry_points()
+        fast.update(advance=entry["ak_advance"], outputs=entry["ak_outputs"], time=entry["ak_time"])
+        fast["step_limit"] = float(MAX_INTERNAL_STEPS)
+        return fast
+
+    def finish_fast_step(self, status):
+        try:
+            self._session.finish_failed_advance(status)
+        finally:
+            self._read_back_inputs()
 
     def stops(self, exc):
         return isinstance(exc, self._lib.integrator.DivergenceError)

@@ -137,10 +137,13 @@ PROBE_VR = 0x7FFF0003
 #: Reserved value references of fmi2SetReal with which the front passes on the input derivatives
 #: of fmi2SetRealInputDerivatives (order 1, checked by the front): DERIVATIVE_VR_BASE + the input's vr.
 DERIVATIVE_VR_BASE = 0x7FFF1000
-#: The channel's tag ("ARF3": the third layout), written by the slave once it has bound it.
-CHANNEL_MAGIC = 0x41524633
+#: The channel's tag ("ARF4": the fourth layout, with the doStep fast path), written by the slave
+#: once it has bound it.
+CHANNEL_MAGIC = 0x41524634
 #: Variable slots in the channel (the model's variables, in ModelVariables order).
 CHANNEL_SLOTS = 64
+#: Output slots the front's doStep fast path writes (its SHIM_FAST_OUTPUTS).
+FAST_OUTPUT_SLOTS = 16
 
 #: What the slaves do not provide: synchronous steps only (fmi2CancelStep has nothing to cancel),
 #: no output or directional derivatives.
@@ -166,7 +169,8 @@ class Channel(ctypes.Structure):
     layout; the build checks the size). The front owns it (one per instance, freed with it);
     the slave keeps its phase, the current call's status, fmi2Terminated,
     fmi2LastSuccessfulTime, the largest serialized state and the published variable values
-    there. The front clears ``valid`` before passing on any call that may change a value."""
+    there. The front clears ``valid`` before passing on any call that may change a value, and
+    disarms the doStep fast path (``fast_kernel`` = 0), which :meth:`Slave._arm` arms again."""
 
     _fields_ = [
         ("magic", ctypes.c_uint32),
@@ -180,6 +184,19 @@ class Channel(ctypes.Structure):
         ("info", ctypes.c_int32),
         ("valid", ctypes.c_uint8 * CHANNEL_SLOTS),
         ("value", ctypes.c_double * CHANNEL_SLOTS),
+        # the doStep fast path (fmu_src/fmi_front/front_fast.c; :meth:`Slave._arm`)
+        ("fast_kernel", ctypes.c_uint64),
+        ("fast_advance", ctypes.c_uint64),
+        ("fast_outputs", ctypes.c_uint64),
+        ("fast_time", ctypes.c_uint64),
+        ("fast_map", ctypes.c_uint64),
+        ("fast_info", ctypes.c_uint64),
+        ("fast_work", ctypes.c_uint64),
+        ("fast_max_step", ctypes.c_double),
+        ("fast_step_limit", ctypes.c_double),
+        ("fast_status", ctypes.c_int32),
+        ("fast_n_out", ctypes.c_int32),
+        ("fast_out_slot", ctypes.c_int32 * FAST_OUTPUT_SLOTS),
     ]
 
 
@@ -297,6 +314,19 @@ class Slave(states.StateMixin, Fmi2Slave):
         """Hook: the values of ``output_vrs`` now (a list), or None if there is no model yet."""
         return None
 
+    def fast_path(self):
+        """Hook: what the front's doStep fast path needs to take the next plain step without
+        Python (a dict: the addresses ``kernel``, ``advance``, ``outputs``, ``time``,
+        ``output_map``, ``info``, ``work`` and ``max_step``, ``step_limit``; the kernel's outputs
+        go to ``output_vrs``), or None while a step needs the slave. Asked in the step phase
+        only. By default None: every step goes to the slave."""
+        return None
+
+    def finish_fast_step(self, status: int) -> None:
+        """Hook: the front's fast path took a step that the kernel stopped with ``status``;
+        raise what :meth:`step` would have raised there (without advancing again)."""
+        raise RuntimeError(f"the fast path stopped with status {status}, but this slave has none")
+
     @staticmethod
     def kind_of(var) -> str:
         return "real" if isinstance(var, Real) else "integer" if isinstance(var, Integer) else "boolean"
@@ -377,6 +407,7 @@ class Slave(states.StateMixin, Fmi2Slave):
             self._valid[self._out_slots] = 1
         t = self.model_time()
         ch.last_time = self.start_time if t is None else t
+        self._arm()
         if outputs_only:
             return
         ch.state_bytes_max = self.state_bytes_max()
@@ -388,6 +419,29 @@ class Slave(states.StateMixin, Fmi2Slave):
                 self._value[vr], self._valid[vr] = var.getter(), 1
             except Exception:  # not published: a get asks the slave, which reports the error
                 pass
+
+    def _arm(self) -> None:
+        """Arm the front's doStep fast path if the next step needs nothing of Python
+        (:meth:`fast_path`), else disarm it; the kernel's address goes in last."""
+        ch = self._channel
+        fast = self.fast_path() if self._phase == "step" else None
+        if fast is None:
+            ch.fast_kernel = 0
+            return
+        ch.fast_advance, ch.fast_outputs, ch.fast_time = fast["advance"], fast["outputs"], fast["time"]
+        ch.fast_map, ch.fast_info, ch.fast_work = fast["output_map"], fast["info"], fast["work"]
+        ch.fast_max_step, ch.fast_step_limit = fast["max_step"], fast["step_limit"]
+        ch.fast_n_out = len(self.output_vrs)
+        ch.fast_out_slot[: len(self.output_vrs)] = self.output_vrs
+        ch.fast_kernel = fast["kernel"]
+
+    def _fast_status(self) -> int:
+        """The kernel's status of a step the front's fast path did not finish (0: none), cleared."""
+        ch = self._channel
+        if ch is None or not ch.fast_status:
+            return 0
+        status, ch.fast_status = ch.fast_status, 0
+        return status
 
     def _store(self, vrs, values) -> None:
         if self._channel is not None:
@@ -436,15 +490,20 @@ class Slave(states.StateMixin, Fmi2Slave):
         if not (isinstance(step_size, float) and math.isfinite(step_size) and step_size > 0):
             self.fail(f"doStep: the communication step size must be positive and finite, got {step_size!r}")
             return False
+        fast = self._fast_status()  # the front's fast path took this step, and the kernel stopped
         try:
             t = self.model_time()
-            if t is not None and not self._warned_time and abs(current_time - t) > 1e-9 * max(1.0, abs(t)):
+            off = t is not None and abs(current_time - t) > 1e-9 * max(1.0, abs(t))
+            if off and not fast and not self._warned_time:
                 self._warned_time = True
                 self.warn(
                     f"doStep at tau = {current_time!r}, but the FMU is at tau = {t!r}; "
                     "continuing from the FMU's state"
                 )
-            self.step(step_size)
+            if fast:
+                self.finish_fast_step(fast)
+            else:
+                self.step(step_size)
             return True
         except StepRefused as exc:
             self.fail(f"doStep refused: {exc}")

@@ -21,7 +21,18 @@ import numpy as np
 
 from .kernel_digest import source_digest
 
-__all__ = ["Kernel", "KernelError", "load_library", "OK", "DIVERGED", "TOO_MANY_EVENTS", "CHANNELS"]
+__all__ = [
+    "Kernel",
+    "KernelError",
+    "OutputMap",
+    "load_library",
+    "entry_points",
+    "OK",
+    "DIVERGED",
+    "TOO_MANY_EVENTS",
+    "CHANNELS",
+    "N_OUTPUTS",
+]
 
 OK, DIVERGED, TOO_MANY_EVENTS, BAD_ARGUMENT, NO_MEMORY, DEFECTIVE, NOT_READY = range(7)
 #: input channels before the per-point gust: force_ext, moment_ext, gust (uniform), flap_cmd
@@ -61,6 +72,24 @@ class _Info(C.Structure):
     _fields_ = [("alpha", C.c_double), ("h", C.c_double), ("t", C.c_double)]
 
 
+class OutputMap(C.Structure):
+    """``ak_output_map`` (kernel/outputs.c): where the outputs are in the state, U and 1/(pi mu r_alpha^2)."""
+
+    _fields_ = [
+        ("i_h", C.c_int),
+        ("i_alpha", C.c_int),
+        ("i_hdot", C.c_int),
+        ("i_alphadot", C.c_int),
+        ("i_beta", C.c_int),
+        ("U", C.c_double),
+        ("inv_inertia", C.c_double),
+    ]
+
+
+#: outputs of ``ak_outputs``: h, alpha, hdot, alphadot, c_l, c_m, Qh, Qa, beta, c_h
+N_OUTPUTS = 10
+
+
 _P = C.c_void_p  # array arguments: the numpy array's address (a.ctypes.data, cheap)
 _K = C.c_void_p
 _SIGNATURES = {
@@ -97,6 +126,7 @@ _SIGNATURES = {
     "ak_line_set": (C.c_int, [_K, _P, _P, _P, C.c_int]),
     "ak_rate_window_get": (C.c_int, [_K, _P, _P]),
     "ak_rate_window_set": (C.c_int, [_K, C.c_int, C.c_double, _P]),
+    "ak_outputs": (C.c_int, [_K, _P, _P, _P]),
 }
 _LIB = None
 
@@ -134,6 +164,21 @@ def load_library() -> C.CDLL:
 load_library()
 
 
+def entry_points() -> dict[str, int]:
+    """The addresses of the C functions a caller outside Python may run on a :class:`Kernel`'s
+    handle (the pythonfmu front's doStep fast path, docs/fmi_host.md): ``ak_advance``,
+    ``ak_outputs``, ``ak_time``."""
+    global _ENTRY_POINTS
+    if _ENTRY_POINTS is None:
+        lib = load_library()
+        names = ("ak_advance", "ak_outputs", "ak_time")
+        _ENTRY_POINTS = {name: C.cast(getattr(lib, name), C.c_void_p).value for name in names}
+    return dict(_ENTRY_POINTS)
+
+
+_ENTRY_POINTS = None
+
+
 def _ptr(a: np.ndarray | None):
     return None if a is None else a.ctypes.data
 
@@ -164,6 +209,7 @@ class Kernel:
         self._y = np.empty(self.n)
         self._z = np.empty(self.n, dtype=complex)
         self._lmh = np.empty(3)
+        self._out = np.empty(N_OUTPUTS)
 
     def __del__(self):
         h, self._h = getattr(self, "_h", None), None
@@ -250,6 +296,26 @@ class Kernel:
     def loads(self) -> tuple[float, float, float]:
         self.lib.ak_loads(self._h, _ptr(self._lmh))
         return tuple(self._lmh.tolist())
+
+    def outputs(self, output_map: OutputMap) -> list[float]:
+        """The FMUs' outputs now (``ak_outputs``, in the order of :data:`N_OUTPUTS`'s comment)."""
+        self._check(self.lib.ak_outputs(self._h, C.addressof(output_map), _ptr(self._y), _ptr(self._out)), "outputs")
+        return self._out.tolist()
+
+    @property
+    def handle(self) -> int:
+        """The ``ak_kernel`` address (valid while this object lives)."""
+        return self._h
+
+    @property
+    def info_address(self) -> int:
+        """The address of the ``ak_info`` that :meth:`advance` fills and :attr:`info` reads."""
+        return C.addressof(self._info)
+
+    @property
+    def work_address(self) -> int:
+        """The address of n doubles of work space (``ak_outputs``'s y)."""
+        return self._y.ctypes.data
 
     def set_inputs(self, u0, u1=None) -> None:
         u0 = _f64(u0, (self.n_inputs,))

@@ -48,6 +48,9 @@
 #error "define SHIM_GUID, the guid of the FMU's modelDescription.xml"
 #endif
 
+/* slots of the outputs the fast path writes (fmi_layer.FAST_OUTPUT_SLOTS) */
+#define SHIM_FAST_OUTPUTS 16
+
 typedef struct {
     uint32_t magic;           /* SHIM_CHANNEL_MAGIC once the slave has bound the channel */
     int32_t status;           /* worst status the slave recorded during the current call */
@@ -60,6 +63,19 @@ typedef struct {
     int32_t info;             /* information messages (logInfo) reach the logger: log them */
     uint8_t valid[SHIM_CHANNEL_SLOTS];
     double value[SHIM_CHANNEL_SLOTS];
+    /* the doStep fast path (front_fast.c), armed by the slave: fast_kernel != 0 */
+    uint64_t fast_kernel;  /* the run's ak_kernel; 0: every fmi2DoStep goes to the slave */
+    uint64_t fast_advance; /* the kernel's ak_advance, ak_outputs and ak_time */
+    uint64_t fast_outputs;
+    uint64_t fast_time;
+    uint64_t fast_map;     /* the run's ak_output_map */
+    uint64_t fast_info;    /* the ak_info the slave reads after a failed step */
+    uint64_t fast_work;    /* n doubles of work space for ak_outputs */
+    double fast_max_step;  /* the slave's max_step and its limit of internal steps per doStep */
+    double fast_step_limit;
+    int32_t fast_status;   /* (front) the kernel's status of a fast step it did not finish */
+    int32_t fast_n_out;    /* outputs of ak_outputs and their slots */
+    int32_t fast_out_slot[SHIM_FAST_OUTPUTS];
 } Channel;
 
 _Static_assert(sizeof(Channel) == SHIM_CHANNEL_SIZE, "Channel differs from fmi_layer.Channel");
@@ -77,6 +93,8 @@ typedef struct {
     char *resources; /* the folder given to pythonfmu */
     int dead;        /* a pythonfmu call returned fmi2Fatal: the Python instance is gone */
     Channel *chan;   /* owned by the front, bound by the slave */
+    int fast;        /* the fast path may be used (AIRFOIL_FMU_FAST_PATH at fmi2Instantiate) */
+    uint64_t steps, fast_steps; /* fmi2DoStep calls that stepped, and those by the fast path */
 } Shim;
 
 extern const FmuVariableTable front_variables;
@@ -93,12 +111,20 @@ Shim *front_begin(fmi2Component c, FmuFunction fn);
 fmi2Status front_post(Shim *s, fmi2Status st);
 
 /* Before passing on a call that may change the values: clear the published flags (those of
- * the outputs only, if outputs_only). */
+ * the outputs only, if outputs_only) and disarm the fast path (the slave arms it again). */
 void front_touch(Shim *s, int outputs_only);
 
 /* Before passing on a set of these variables: a set of inputs changes them and the outputs
  * only, any other set may change every value. */
 void front_touch_set(Shim *s, const fmi2ValueReference vr[], size_t nvr, FmuType type);
+
+/* The doStep fast path (front_fast.c, docs/fmi_host.md): 1 if the step was taken here (the
+ * outputs and fmi2LastSuccessfulTime published), 0 if it goes to the slave, -1 if the kernel
+ * stopped (the status left in the channel's fast_status for the slave, the path disarmed). */
+int front_fast_step(Shim *s, double t, double dt);
+
+/* AIRFOIL_FMU_FAST_PATH=0 in the environment at fmi2Instantiate: 0, else 1. */
+int front_fast_wanted(void);
 
 /* Offer the channel to the (new) Python instance; 0 if the slave bound it. */
 int front_attach_channel(Shim *s);

@@ -48,6 +48,7 @@ fmi2Status front_post(Shim *s, fmi2Status st)
 void front_touch(Shim *s, int outputs_only)
 {
     Channel *ch = s->chan;
+    ch->fast_kernel = 0; /* the call may change the run: the slave arms the fast path again */
     if (!outputs_only) {
         memset(ch->valid, 0, sizeof ch->valid);
         return;

@@ -71,6 +71,7 @@ static Shim *new_instance(fmi2String instanceName, fmi2String fmuGUID, const cha
     }
     fmu_log_init(&s->log, functions, s->name, loggingOn, front_log_categories,
                  front_n_log_categories);
+    s->fast = front_fast_wanted();
     s->inner_callbacks = *functions;
     s->inner_callbacks.logger = front_inner_logger;
     s->inner_callbacks.componentEnvironment = s;
@@ -177,6 +178,12 @@ FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
 {
     Shim *s = front_begin(c, FMU_FN_Terminate);
     if (s == NULL) return fmi2Error;
+    s->chan->fast_kernel = 0;
+    if (s->steps > 0)
+        fmu_logf(&s->log, fmi2OK, "logInfo",
+                 "fmi2Terminate: %llu of %llu steps were taken by the doStep fast path%s",
+                 (unsigned long long)s->fast_steps, (unsigned long long)s->steps,
+                 s->fast ? "" : " (off: AIRFOIL_FMU_FAST_PATH=0)");
     return front_post(s, F.Terminate(s->inner));
 }
 
@@ -186,6 +193,7 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
     Shim *s = front_begin(c, FMU_FN_Reset);
     if (s == NULL) return fmi2Error;
     front_touch(s, 0);
+    s->steps = s->fast_steps = 0;
     fmi2Status st = F.Reset(s->inner);
     if (st >= fmi2Fatal) s->dead = 1;
     if (st >= fmi2Error) return st;

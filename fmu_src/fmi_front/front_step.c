@@ -5,7 +5,8 @@
  * is done, so fmi2CancelStep has nothing to cancel.  fmi2DoStep returns fmi2Discard when the
  * slave wants the simulation to stop (its motion left the model's range): then
  * fmi2GetBooleanStatus(fmi2Terminated) is fmi2True and fmi2GetRealStatus(fmi2LastSuccessfulTime)
- * the time reached, both from the channel.
+ * the time reached, both from the channel.  A plain step of the airfoil (the slave has armed
+ * the fast path) is taken by the kernel itself, with no Python (front_fast.c).
  */
 #include "front.h"
 #include "inner.h"
@@ -17,6 +18,8 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
     Shim *s = front_begin(c, FMU_FN_DoStep);
     if (s == NULL || fmu_guard_step(&s->log, currentCommunicationPoint, communicationStepSize))
         return fmi2Error;
+    ++s->steps;
+    if (front_fast_step(s, currentCommunicationPoint, communicationStepSize) > 0) return fmi2OK;
     front_touch(s, 1);
     return front_post(s, F.DoStep(s->inner, currentCommunicationPoint, communicationStepSize,
                                   noSetFMUStatePriorToCurrentPoint));

@@ -12,10 +12,13 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
+from ctypes import addressof as ctypes_address
+
 import numpy as np
 
-from ..aeroelastic import AeroelasticSystem, aeroelastic_system
+from ..aeroelastic import AeroelasticSystem, aeroelastic_system, inv_inertia
 from ..integrator import IntegratorState, PiecewiseIntegrator
+from ..kernel_binding import OutputMap
 from ..lattice_basis import lattice_basis
 from ..parameters import check_finite, check_range
 from .spec import (
@@ -67,7 +70,8 @@ class CoSimSession:
         y = self.system.initial_state(spec.h0, spec.alpha0, spec.hdot0, spec.alphadot0)
         t0 = check_finite("start time", t0)
         self.integrator = PiecewiseIntegrator(self.system, y, h_max=spec.max_step, t0=t0)
-        self._outputs: dict | None = None
+        self._output_map = _output_map(self.system)
+        self._outputs: tuple[float, list[float]] | None = None  # (t, the outputs at t)
 
     def _assemble(self, U: float) -> AeroelasticSystem:
         spec = self.spec
@@ -200,6 +204,7 @@ class CoSimSession:
         system = self._assemble(U)
         self.integrator.set_system(system)  # gust fronts in flight keep their positions on the chord
         self.system = system
+        self._output_map = _output_map(system)
         self._outputs = None
 
     # -- time -----------------------------------------------------------------
@@ -215,23 +220,48 @@ class CoSimSession:
         self.integrator.advance(dt)
 
     def output_values(self) -> list[float]:
-        """The outputs in the order of :data:`OUTPUT_NAMES`, now (computed once per state)."""
-        out = self._outputs
-        if out is None:
-            integ, s = self.integrator, self.system
-            y = integ.y
-            l, m, mh = integ.loads()
-            if s.flap is None:
-                i = s.i_h  # h, alpha, their rates are the last four states
-                out = y[i : i + 4].tolist()
-                beta = 0.0
-            else:
-                out = [float(y[k]) for k in (s.i_h, s.i_alpha, s.i_hdot, s.i_alphadot)]
-                beta = float(y[s.i_beta])
-            out += s.load_coefficients(l, m)
-            out += [beta, mh / (2.0 * s.U * s.U)]
-            self._outputs = out
-        return out
+        """The outputs in the order of :data:`OUTPUT_NAMES`, now: the kernel's output map
+        (``ak_outputs``, kernel/outputs.c, the one the FMU's doStep fast path runs too), computed
+        once per state. The cache is keyed by the time as well, since the fast path advances the
+        kernel without this object (every other change of the state clears it)."""
+        t, cached = self.integrator.t, self._outputs
+        if cached is None or cached[0] != t:
+            cached = self._outputs = (t, self.integrator._kernel.outputs(self._output_map))
+        return cached[1]
+
+    # -- the pythonfmu front's doStep fast path (docs/fmi_host.md) ------------------------------
+    def fast_path(self) -> dict | None:
+        """What the front needs to advance this run's kernel by itself, or None while a step
+        needs Python: an input with a slope (its ramp's range check and its read-back), the
+        uniform gust's first-order hold still moving (a hold whose target is the value now and
+        without slope does nothing the kernel's advance does not). The addresses are valid
+        until the next call into the slave (the front disarms before every call that may change
+        the run, and the slave arms again after it)."""
+        integ = self.integrator
+        kernel = integ._kernel  # the kernel object the integrator advances (replaced by set_system)
+        u0, u1 = kernel.inputs()
+        if np.any(u1[:4] != 0.0):
+            return None
+        if self.spec.gust_convected:
+            if integ.leading_edge_gust_rate != 0.0:
+                return None
+        elif integ.gust_hold is not None and integ.gust_hold != u0[2]:
+            return None
+        return {
+            "kernel": kernel.handle,
+            "output_map": ctypes_address(self._output_map),
+            "info": kernel.info_address,
+            "work": kernel.work_address,
+            "max_step": self.spec.max_step,
+        }
+
+    def finish_failed_advance(self, status: int) -> None:
+        """The end of a step the front's fast path took and the kernel did not finish (its
+        ``status``: the motion diverged, too many events): the exception :meth:`advance` would
+        have raised there, from the kernel's state and failure record (kept at the last good
+        sub-step)."""
+        self._outputs = None
+        self.integrator._raise(status)
 
     def outputs(self) -> dict[str, float]:
         """h/b, alpha, their tau-rates, c_l, c_m (elastic axis), Qh, Qa of Eq. (6), the flap angle
@@ -278,6 +308,13 @@ _INPUT_LIMITS = {
     "gust": GUST_LIMIT,
     "flap_cmd": FLAP_CMD_LIMIT,
 }
+
+
+def _output_map(system: AeroelasticSystem) -> OutputMap:
+    """The kernel's output map of ``system`` (kernel/outputs.c)."""
+    s = system
+    i_beta = -1 if s.flap is None else s.i_beta
+    return OutputMap(s.i_h, s.i_alpha, s.i_hdot, s.i_alphadot, i_beta, s.U, inv_inertia(s.section))
 
 
 def input_values_of(state: IntegratorState, convected: bool) -> dict[str, float]:

@@ -140,6 +140,21 @@ AK_API int ak_state_save(const ak_kernel *k, void *buf, size_t cap, size_t *writ
 AK_API int ak_state_check(const ak_kernel *k, const void *buf, size_t size, char *msg, size_t msg_len);
 AK_API int ak_state_load(ak_kernel *k, const void *buf, size_t size, char *msg, size_t msg_len);
 
+/* the FMUs' outputs (outputs.c), in the order of the variable table's OUTPUT_NAMES */
+enum {
+    AK_OUT_H, AK_OUT_ALPHA, AK_OUT_HDOT, AK_OUT_ALPHADOT, AK_OUT_LIFT, AK_OUT_MOMENT, AK_OUT_QH,
+    AK_OUT_QA, AK_OUT_BETA, AK_OUT_HINGE_MOMENT, AK_N_OUTPUTS
+};
+typedef struct {
+    int i_h, i_alpha, i_hdot, i_alphadot;
+    int i_beta;               /* -1 without a flap (beta reads 0) */
+    double U;                 /* the reduced speed of the regions */
+    double inv_inertia;       /* 1/(pi mu r_alpha^2), AeroelasticSystem's inv_inertia */
+} ak_output_map;
+/* the outputs now (out: AK_N_OUTPUTS values; y: n doubles of work space, left holding the physical
+ * state); AK_BAD_ARGUMENT for a NULL pointer */
+AK_API int ak_outputs(const ak_kernel *k, const ak_output_map *map, double *y, double *out);
+
 #ifdef __cplusplus
 }
 #endif
