@@ -210,6 +210,7 @@ class Kernel:
         self._z = np.empty(self.n, dtype=complex)
         self._lmh = np.empty(3)
         self._out = np.empty(N_OUTPUTS)
+        self._work = np.empty(self.n_inputs)
 
     def __del__(self):
         h, self._h = getattr(self, "_h", None), None
@@ -299,7 +300,8 @@ class Kernel:
 
     def outputs(self, output_map: OutputMap) -> list[float]:
         """The FMUs' outputs now (``ak_outputs``, in the order of :data:`N_OUTPUTS`'s comment)."""
-        self._check(self.lib.ak_outputs(self._h, C.addressof(output_map), _ptr(self._y), _ptr(self._out)), "outputs")
+        status = self.lib.ak_outputs(self._h, C.addressof(output_map), _ptr(self._work), _ptr(self._out))
+        self._check(status, "outputs")
         return self._out.tolist()
 
     @property
@@ -314,8 +316,8 @@ class Kernel:
 
     @property
     def work_address(self) -> int:
-        """The address of n doubles of work space (``ak_outputs``'s y)."""
-        return self._y.ctypes.data
+        """The address of ``n_inputs`` doubles of work space (``ak_outputs``')."""
+        return self._work.ctypes.data
 
     def set_inputs(self, u0, u1=None) -> None:
         u0 = _f64(u0, (self.n_inputs,))

@@ -151,9 +151,9 @@ typedef struct {
     double U;                 /* the reduced speed of the regions */
     double inv_inertia;       /* 1/(pi mu r_alpha^2), AeroelasticSystem's inv_inertia */
 } ak_output_map;
-/* the outputs now (out: AK_N_OUTPUTS values; y: n doubles of work space, left holding the physical
- * state); AK_BAD_ARGUMENT for a NULL pointer */
-AK_API int ak_outputs(const ak_kernel *k, const ak_output_map *map, double *y, double *out);
+/* the outputs now (out: AK_N_OUTPUTS values; work: n_inputs doubles of work space); h, alpha, their
+ * rates and beta equal those rows of ak_get_state's y bit for bit; AK_BAD_ARGUMENT for a NULL pointer */
+AK_API int ak_outputs(const ak_kernel *k, const ak_output_map *map, double *work, double *out);
 
 #ifdef __cplusplus
 }
