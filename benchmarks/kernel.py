@@ -10,7 +10,9 @@ E u), no event location. Its phi-function coefficients come from one expm of an 
 it is compiled with gcc -O2 and times itself (median of 5 runs).
 
 Rows: ``simulate`` with dt_out 0.1 (target within 3x of the probe); the pythonfmu FMU through fmpy
-FMU2Slave at communication steps 0.05 (target within 10x) and 0.5; per-step costs; a 400-point
+FMU2Slave at communication steps 0.05 (target within 10x) and 0.5, alpha read every step (the
+stepping loop, median of 3 instances after one that imports the FMU's bundled library, as the
+native rows; and the whole run with fmi2Instantiate to fmi2FreeInstance); per-step costs; a 400-point
 bifurcation sweep (a plain loop over ``simulate``, tau 0-600 each, alpha(0) = 3 deg); and
 ``benchmarks/continuation.py`` (a branch through its folds).
 
@@ -140,15 +142,25 @@ with tempfile.TemporaryDirectory() as tmp:
     fmu = build_fmu.build(tmp, verbose=False) if "verbose" in build_fmu.build.__code__.co_varnames else build_fmu.build(tmp)
     md = read_model_description(str(fmu)); d = extract(str(fmu))
     vr = {{v.name: v.valueReference for v in md.modelVariables}}
+    def instance():
+        f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b")
+        f.instantiate(); f.setupExperiment(startTime=0.0); f.enterInitializationMode(); f.exitInitializationMode()
+        return f
+    f = instance(); f.terminate(); f.freeInstance()  # the first instance imports the bundled library
     for dt in (0.05, 0.5):
         def run(dt=dt):
-            f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b")
-            f.instantiate(); f.setupExperiment(startTime=0.0); f.enterInitializationMode(); f.exitInitializationMode()
+            t_start = time.perf_counter()
+            f = instance()
             n = int(round({t_end} / dt)); t = 0.0; a = vr["alpha"]
+            t0 = time.perf_counter()
             for i in range(n):
                 f.doStep(t, dt); f.getReal([a]); t += dt
+            steps = time.perf_counter() - t0
             f.terminate(); f.freeInstance()
-        out[f"fmu_{{dt}}"] = med(run, 1)
+            return steps, time.perf_counter() - t_start
+        runs = [run() for _ in range(3)]
+        out[f"fmu_{{dt}}"] = statistics.median(r[0] for r in runs)
+        out[f"fmu_{{dt}}_run"] = statistics.median(r[1] for r in runs)
 print("RESULT " + json.dumps(out))
 """
 
@@ -347,10 +359,15 @@ def main(argv=None) -> int:
     print(f"{'case':44s} {'checkout':8s} {'seconds':>9s} {'us/step':>9s} {'x probe':>8s}")
     for label, key, n in (("simulate, dt_out 0.1", "simulate", steps),
                           ("pythonfmu FMU (fmpy FMU2Slave), comm 0.05", "fmu_0.05", int(T_END / 0.05)),
-                          ("pythonfmu FMU (fmpy FMU2Slave), comm 0.5", "fmu_0.5", int(T_END / 0.5))):  # fmt: skip
+                          ("pythonfmu FMU (fmpy FMU2Slave), comm 0.5", "fmu_0.5", int(T_END / 0.5)),
+                          ("  comm 0.05, whole run (instantiate..free)", "fmu_0.05_run", int(T_END / 0.05)),
+                          ("  comm 0.5, whole run (instantiate..free)", "fmu_0.5_run", int(T_END / 0.5))):  # fmt: skip
         for which, fig in figures.items():
+            if key not in fig:  # a checkout whose benchmark has no such figure
+                continue
             sec = fig[key]
-            print(f"{label:44s} {which:8s} {sec:9.3f} {sec / n * 1e6:9.2f} {sec / t_probe:8.1f}")
+            aim = "  (target <= 10x)" if key == "fmu_0.05" else ""
+            print(f"{label:44s} {which:8s} {sec:9.3f} {sec / n * 1e6:9.2f} {sec / t_probe:8.1f}{aim}")
     with tempfile.TemporaryDirectory() as tmp:
         native = native_figures(Path(tmp))
     for label, key, n, target in (

@@ -1,5 +1,6 @@
-"""The FMI calls of a slave as they run: which slave's call is running (per thread), and the
-library's Python ``logging`` records during it, routed into that slave's log.
+"""The FMI calls of a slave as they run: which slave's call is running (per thread), the
+library's Python ``logging`` records during it, routed into that slave's log, and the arming of
+the front's doStep fast path after it (fmu_src/fmi_front/front_fast.c).
 
 Loaded by ``fmi_layer`` (never by its plain name); imports nothing of pythonfmu.
 """
@@ -90,3 +91,54 @@ def set_derivatives(slave, vrs, values, variable, input_causality) -> None:
         CURRENT.slave = previous
         if slave._channel is not None:
             slave.publish(outputs_only=True)
+
+
+def publish(slave, outputs_only: bool = False) -> None:
+    """Put the values of ``slave`` that may have changed, and are cheap now, into its channel (the
+    front clears the flags before any call that may change them): the outputs and
+    fmi2LastSuccessfulTime, with ``outputs_only`` nothing else; then arm the doStep fast path."""
+    ch = slave._channel
+    outs = slave.current_outputs()
+    if outs is not None:
+        slave._value[slave._out_slots] = outs
+        slave._valid[slave._out_slots] = 1
+    t = slave.model_time()
+    ch.last_time = slave.start_time if t is None else t
+    arm_fast_path(slave, ch)
+    if outputs_only:
+        return
+    ch.state_bytes_max = slave.state_bytes_max()
+    skip = set(slave.output_vrs) if outs is not None else set()
+    for vr, var in slave.vars.items():
+        if vr in skip or not slave.cheap(var):
+            continue
+        try:
+            slave._value[vr], slave._valid[vr] = var.getter(), 1
+        except Exception:  # not published: a get asks the slave, which reports the error
+            pass
+
+
+def arm_fast_path(slave, ch) -> None:
+    """After a call into ``slave``: arm the front's doStep fast path in the channel ``ch`` if the
+    next step needs nothing of Python (the slave's ``fast_path()``, asked in the step phase only),
+    else disarm it. The kernel's address, which arms it, goes in last."""
+    fast = slave.fast_path() if slave.phase == "step" else None
+    if fast is None:
+        ch.fast_kernel = 0
+        return
+    ch.fast_advance, ch.fast_outputs, ch.fast_time = fast["advance"], fast["outputs"], fast["time"]
+    ch.fast_map, ch.fast_info, ch.fast_work = fast["output_map"], fast["info"], fast["work"]
+    ch.fast_max_step, ch.fast_step_limit = fast["max_step"], fast["step_limit"]
+    slots = slave.output_vrs
+    ch.fast_n_out = len(slots)
+    ch.fast_out_slot[: len(slots)] = slots
+    ch.fast_kernel = fast["kernel"]
+
+
+def take_fast_status(ch) -> int:
+    """The kernel's status of a step the front's fast path took and the kernel did not finish
+    (0: none), cleared in the channel ``ch`` (None: no channel)."""
+    if ch is None or not ch.fast_status:
+        return 0
+    status, ch.fast_status = ch.fast_status, 0
+    return status

@@ -106,7 +106,6 @@ Fmi2Initial, Fmi2Status = _enums.Fmi2Initial, _enums.Fmi2Status
 Boolean, Integer, Real, String = _variables.Boolean, _variables.Integer, _variables.Real, _variables.String
 
 
-
 def _load_beside(filename: str):
     """The module ``filename`` beside this one, as ``_<stem>_<digest>`` (never another FMU's copy)."""
     path = Path(__file__).with_name(filename)
@@ -170,7 +169,7 @@ class Channel(ctypes.Structure):
     the slave keeps its phase, the current call's status, fmi2Terminated,
     fmi2LastSuccessfulTime, the largest serialized state and the published variable values
     there. The front clears ``valid`` before passing on any call that may change a value, and
-    disarms the doStep fast path (``fast_kernel`` = 0), which :meth:`Slave._arm` arms again."""
+    disarms the doStep fast path (``fast_kernel`` = 0), which :func:`fmi_calls.arm_fast_path` arms again."""
 
     _fields_ = [
         ("magic", ctypes.c_uint32),
@@ -184,7 +183,7 @@ class Channel(ctypes.Structure):
         ("info", ctypes.c_int32),
         ("valid", ctypes.c_uint8 * CHANNEL_SLOTS),
         ("value", ctypes.c_double * CHANNEL_SLOTS),
-        # the doStep fast path (fmu_src/fmi_front/front_fast.c; :meth:`Slave._arm`)
+        # the doStep fast path (fmu_src/fmi_front/front_fast.c; fmi_calls.arm_fast_path)
         ("fast_kernel", ctypes.c_uint64),
         ("fast_advance", ctypes.c_uint64),
         ("fast_outputs", ctypes.c_uint64),
@@ -229,9 +228,6 @@ def declare(slave: Fmi2Slave, var, getter) -> None:
     else:
         sv = Boolean(var.name, **common)
     slave.register_variable(sv)
-
-
-
 
 
 class Slave(states.StateMixin, Fmi2Slave):
@@ -398,50 +394,9 @@ class Slave(states.StateMixin, Fmi2Slave):
         ch.magic = CHANNEL_MAGIC
 
     def publish(self, outputs_only: bool = False) -> None:
-        """Put the values that may have changed, and are cheap now, into the channel (its flags
-        are cleared by the front before any call that may change them)."""
-        ch = self._channel
-        outs = self.current_outputs()
-        if outs is not None:
-            self._value[self._out_slots] = outs
-            self._valid[self._out_slots] = 1
-        t = self.model_time()
-        ch.last_time = self.start_time if t is None else t
-        self._arm()
-        if outputs_only:
-            return
-        ch.state_bytes_max = self.state_bytes_max()
-        skip = set(self.output_vrs) if outs is not None else set()
-        for vr, var in self.vars.items():
-            if vr in skip or not self.cheap(var):
-                continue
-            try:
-                self._value[vr], self._valid[vr] = var.getter(), 1
-            except Exception:  # not published: a get asks the slave, which reports the error
-                pass
-
-    def _arm(self) -> None:
-        """Arm the front's doStep fast path if the next step needs nothing of Python
-        (:meth:`fast_path`), else disarm it; the kernel's address goes in last."""
-        ch = self._channel
-        fast = self.fast_path() if self._phase == "step" else None
-        if fast is None:
-            ch.fast_kernel = 0
-            return
-        ch.fast_advance, ch.fast_outputs, ch.fast_time = fast["advance"], fast["outputs"], fast["time"]
-        ch.fast_map, ch.fast_info, ch.fast_work = fast["output_map"], fast["info"], fast["work"]
-        ch.fast_max_step, ch.fast_step_limit = fast["max_step"], fast["step_limit"]
-        ch.fast_n_out = len(self.output_vrs)
-        ch.fast_out_slot[: len(self.output_vrs)] = self.output_vrs
-        ch.fast_kernel = fast["kernel"]
-
-    def _fast_status(self) -> int:
-        """The kernel's status of a step the front's fast path did not finish (0: none), cleared."""
-        ch = self._channel
-        if ch is None or not ch.fast_status:
-            return 0
-        status, ch.fast_status = ch.fast_status, 0
-        return status
+        """Put the values that may have changed, and are cheap now, into the channel
+        (:func:`fmi_calls.publish`), and arm or disarm the front's doStep fast path."""
+        calls.publish(self, outputs_only)
 
     def _store(self, vrs, values) -> None:
         if self._channel is not None:
@@ -490,7 +445,7 @@ class Slave(states.StateMixin, Fmi2Slave):
         if not (isinstance(step_size, float) and math.isfinite(step_size) and step_size > 0):
             self.fail(f"doStep: the communication step size must be positive and finite, got {step_size!r}")
             return False
-        fast = self._fast_status()  # the front's fast path took this step, and the kernel stopped
+        fast = calls.take_fast_status(self._channel)  # the front's fast path took this step, and the kernel stopped
         try:
             t = self.model_time()
             off = t is not None and abs(current_time - t) > 1e-9 * max(1.0, abs(t))

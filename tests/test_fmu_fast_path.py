@@ -212,3 +212,33 @@ def test_steps_the_slave_must_see_still_reach_it(monkeypatch, fmu_dir, md):
     n_fast, n = _fast_count(inst)
     assert n == 22 and n_fast == 20
     inst.fmu.freeInstance()
+
+
+@pytest.mark.parametrize("changes", [{}, {"flap": True}, {"gust_convected": True}], ids=["paper", "flap", "convected"])
+def test_the_kernels_output_map_is_the_formula_of_the_outputs(changes):
+    """``ak_outputs`` (kernel/outputs.c, which both paths call) against the outputs' definitions
+    written here from the kernel's state y and loads (l, m, m_h of Eq. 30): h, alpha, their rates,
+    c_l = l/U^2, c_m = m/(2 U^2), Qh = -l/(pi mu r_alpha^2), Qa = m/(pi mu r_alpha^2), beta and
+    c_h = m_h/(2 U^2), with inputs set and after steps. The operations are the same, so the
+    values agree to rounding: 1e-15 relative to each output's scale admits a compiler's
+    contraction into fused multiply-adds."""
+    from airfoil_rom.cosim.session import CoSimSession
+    from airfoil_rom.cosim.spec import parameter_defaults
+
+    s = CoSimSession(dict(parameter_defaults(), alpha0=0.05, **changes))
+    s.set_input("moment_ext", 2e-3)
+    s.set_input("gust", 0.01)
+    if changes.get("flap"):
+        s.set_input("flap_cmd", 0.03)
+    for step in range(40):
+        s.advance(0.05 if step % 3 else 0.37)
+        integ, system = s.integrator, s.system
+        y, (l, m, mh) = integ.y, integ.loads()
+        U, inv = system.U, 1.0 / (math.pi * system.section.mu * system.section.r_alpha**2)
+        beta = 0.0 if system.flap is None else y[system.i_beta]
+        expected = [y[system.i_h], y[system.i_alpha], y[system.i_hdot], y[system.i_alphadot],
+                    l / U**2, m / (2 * U**2), -inv * l, inv * m, beta, mh / (2 * U**2)]  # fmt: skip
+        got = np.array(s.output_values())
+        scale = np.maximum(np.abs(expected), 1e-300)
+        assert np.all(np.abs(got - expected) <= 1e-15 * scale), (step, got - expected)
+        assert np.all(np.isfinite(got))
