@@ -159,7 +159,7 @@ class AeroelasticAirfoil(fmi_layer.Slave):
         names = {v.name for v in self.vars.values()}
         #: output -> the parameter that is its value at the start (h -> h0, ...)
         self._initial_from = {n: n + "0" for n in lib.spec.OUTPUT_NAMES if n + "0" in names}
-        vr_of = {v.name: vr for vr, v in self.vars.items()}
+        self._vr_of = vr_of = {v.name: vr for vr, v in self.vars.items()}
         self.output_vrs = [vr_of[n] for n in lib.spec.OUTPUT_NAMES]
 
     def to_xml(self, model_options: dict = dict()):  # noqa: B006 (pythonfmu's signature)
@@ -276,8 +276,16 @@ class AeroelasticAirfoil(fmi_layer.Slave):
             return None
         entry = self._lib.kernel.entry_points()
         fast.update(advance=entry["ak_advance"], outputs=entry["ak_outputs"], time=entry["ak_time"])
+        fast.update(get_inputs=entry["ak_get_inputs"], set_inputs=entry["ak_set_inputs"])
+        vr_of = self._vr_of
+        fast["settable"] = [(vr_of[name], c, limit) for name, c, limit in fast["settable"]]
         fast["step_limit"] = float(MAX_INTERNAL_STEPS)
         return fast
+
+    def fast_inputs_changed(self):
+        """The front set held inputs in the kernel: read them back, and the outputs anew."""
+        self.values.update(self._session.input_values())
+        self._session.forget_outputs()
 
     def finish_fast_step(self, status):
         try:

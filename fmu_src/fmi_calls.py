@@ -57,6 +57,7 @@ def entry(publish: str | None = "all"):
             previous = getattr(CURRENT, "slave", None)
             CURRENT.slave = self
             try:
+                sync_fast_inputs(self)
                 result = method(self, *args)
                 if publish is not None and self._channel is not None:
                     self.publish(outputs_only=publish == "outputs")
@@ -76,6 +77,7 @@ def set_derivatives(slave, vrs, values, variable, input_causality) -> None:
     previous = getattr(CURRENT, "slave", None)
     CURRENT.slave = slave
     try:
+        sync_fast_inputs(slave)
         for vr, value in zip(vrs, values, strict=True):
             var = variable(vr)
             if var.causality != input_causality:
@@ -132,7 +134,22 @@ def arm_fast_path(slave, ch) -> None:
     slots = slave.output_vrs
     ch.fast_n_out = len(slots)
     ch.fast_out_slot[: len(slots)] = slots
+    ch.fast_get_inputs, ch.fast_set_inputs = fast["get_inputs"], fast["set_inputs"]
+    ch.fast_n_inputs = fast["n_inputs"]
+    settable = fast["settable"][: len(ch.fast_set_slot)]
+    for j, (vr, channel, limit) in enumerate(settable):
+        ch.fast_set_slot[j], ch.fast_set_channel[j], ch.fast_set_limit[j] = vr, channel, limit
+    ch.fast_n_set = len(settable)
     ch.fast_kernel = fast["kernel"]
+
+
+def sync_fast_inputs(slave) -> None:
+    """At the start of a call into ``slave``: if the front's fast path has set inputs in the
+    kernel since its last call, the slave reads them back (its ``fast_inputs_changed()``)."""
+    ch = slave._channel
+    if ch is not None and ch.fast_inputs_dirty:
+        ch.fast_inputs_dirty = 0
+        slave.fast_inputs_changed()
 
 
 def take_fast_status(ch) -> int:

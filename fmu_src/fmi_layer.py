@@ -143,6 +143,8 @@ CHANNEL_MAGIC = 0x41524634
 CHANNEL_SLOTS = 64
 #: Output slots the front's doStep fast path writes (its SHIM_FAST_OUTPUTS).
 FAST_OUTPUT_SLOTS = 16
+#: Inputs the front's fast path may set in the kernel itself (its SHIM_FAST_INPUTS).
+FAST_INPUT_SLOTS = 4
 
 #: What the slaves do not provide: synchronous steps only (fmi2CancelStep has nothing to cancel),
 #: no output or directional derivatives.
@@ -196,6 +198,15 @@ class Channel(ctypes.Structure):
         ("fast_status", ctypes.c_int32),
         ("fast_n_out", ctypes.c_int32),
         ("fast_out_slot", ctypes.c_int32 * FAST_OUTPUT_SLOTS),
+        ("fast_get_inputs", ctypes.c_uint64),
+        ("fast_set_inputs", ctypes.c_uint64),
+        ("fast_n_inputs", ctypes.c_int32),
+        ("fast_n_set", ctypes.c_int32),
+        ("fast_set_slot", ctypes.c_int32 * FAST_INPUT_SLOTS),
+        ("fast_set_channel", ctypes.c_int32 * FAST_INPUT_SLOTS),
+        ("fast_set_limit", ctypes.c_double * FAST_INPUT_SLOTS),
+        ("fast_inputs_dirty", ctypes.c_int32),
+        ("fast_pad", ctypes.c_int32),
     ]
 
 
@@ -313,10 +324,14 @@ class Slave(states.StateMixin, Fmi2Slave):
     def fast_path(self):
         """Hook: what the front's doStep fast path needs to take the next plain step without
         Python (a dict: the addresses ``kernel``, ``advance``, ``outputs``, ``time``,
-        ``output_map``, ``info``, ``work`` and ``max_step``, ``step_limit``; the kernel's outputs
-        go to ``output_vrs``), or None while a step needs the slave. Asked in the step phase
-        only. By default None: every step goes to the slave."""
+        ``get_inputs``, ``set_inputs``, ``output_map``, ``info``, ``work``; ``max_step``,
+        ``step_limit``, ``n_inputs`` and ``settable``, (vr, kernel channel, limit) of the inputs
+        the front may set itself; the outputs go to ``output_vrs``), or None while a step needs
+        the slave. Asked in the step phase only. By default None: every step goes to the slave."""
         return None
+
+    def fast_inputs_changed(self) -> None:
+        """Hook: the front's fast path set inputs in the model's kernel; read them back."""
 
     def finish_fast_step(self, status: int) -> None:
         """Hook: the front's fast path took a step that the kernel stopped with ``status``;
@@ -552,6 +567,7 @@ class Slave(states.StateMixin, Fmi2Slave):
         _CURRENT.slave = self
         inputs = True
         try:
+            calls.sync_fast_inputs(self)
             if len(vrs) != len(values):
                 raise ValueError("value references and values differ in number")
             for vr, value in zip(vrs, values, strict=True):

@@ -20,7 +20,7 @@ from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
 from fmu_instance import FMI_DISCARD, FMI_ERROR, FMI_WARNING, Instance
 
 ALL_OUTPUTS = ("h", "alpha", "hdot", "alphadot", "lift", "moment", "Qh", "Qa", "beta", "hinge_moment")
-COUNT = re.compile(r"(\d+) of (\d+) steps were taken by the doStep fast path")
+COUNT = re.compile(r"(\d+) of (\d+) steps were taken by the doStep fast path, and (\d+) sets")
 TIMED = re.compile(r"initialised in [0-9.]+ ms")  # the one message with a time in it
 
 
@@ -31,13 +31,14 @@ def _open(monkeypatch, fmu_dir, md, fast: bool, **start_values) -> Instance:
     return inst
 
 
-def _fast_count(inst: Instance) -> tuple[int, int]:
-    """(steps by the fast path, steps) of the instance, from fmi2Terminate's message."""
+def _fast_count(inst: Instance) -> tuple[int, int, int]:
+    """(steps by the fast path, steps, sets of inputs by the fast path) of the instance, from
+    fmi2Terminate's message."""
     inst.fmu.terminate()
     found = [COUNT.search(m) for _, m in inst.messages]
     found = [f for f in found if f]
     assert found, inst.log()
-    return int(found[-1].group(1)), int(found[-1].group(2))
+    return tuple(int(found[-1].group(i)) for i in (1, 2, 3))
 
 
 def _both(monkeypatch, fmu_dir, md, scenario, start_values=None):
@@ -51,7 +52,7 @@ def _both(monkeypatch, fmu_dir, md, scenario, start_values=None):
         log = [(s, TIMED.sub("initialised", m)) for s, m in inst.messages if not COUNT.search(m)]
         out.append((result, count, log))
     (slow, slow_count, slow_log), (fast, fast_count, fast_log) = out
-    assert slow_count[0] == 0
+    assert slow_count[0] == slow_count[2] == 0
     assert slow_log == fast_log  # the same messages, apart from the count
     return slow, fast, fast_count
 
@@ -71,7 +72,7 @@ def _record(inst: Instance, dt: float, n: int, before_step=None) -> np.ndarray:
 def test_a_long_run_is_the_python_path_bit_for_bit(monkeypatch, fmu_dir, md):
     """The paper case at the default U (0.3 U_L), 8000 steps of 0.05 (tau 0-400, with freeplay
     crossings every period): every output after every step equal."""
-    slow, fast, (n_fast, n) = _both(monkeypatch, fmu_dir, md, lambda inst: _record(inst, 0.05, 8000))
+    slow, fast, (n_fast, n, n_sets) = _both(monkeypatch, fmu_dir, md, lambda inst: _record(inst, 0.05, 8000))
     assert np.array_equal(slow, fast)
     assert n_fast == n == 8000
     assert np.ptp(slow[:, 1]) > 0.01  # it moves (alpha, rad)
@@ -87,14 +88,16 @@ def test_inputs_set_every_step_flap_and_force(monkeypatch, fmu_dir, md):
         if i % 250 == 0:
             inst.set(gust=0.01 * math.sin(0.01 * i))
 
-    slow, fast, (n_fast, n) = _both(
+    slow, fast, (n_fast, n, n_sets) = _both(
         monkeypatch, fmu_dir, md, lambda inst: _record(inst, 0.05, 3000, drive), {"flap": True}
     )
     assert np.array_equal(slow, fast)
     assert np.ptp(slow[:, ALL_OUTPUTS.index("beta")]) > 0.01
     # every step but those with the gust's hold moving (the step after a change, and the next,
-    # which ends the hold's slope) by the fast path
+    # which ends the hold's slope) by the fast path; the sets of flap_cmd and force_ext too
+    # (one fmi2SetReal each), but after a gust change, while the hold moves
     assert n == 3000 and n_fast >= 3000 - 2 * 12
+    assert n_sets >= 2 * (3000 - 2 * 12)
 
 
 def test_input_derivatives_go_through_python(monkeypatch, fmu_dir, md):
@@ -110,7 +113,7 @@ def test_input_derivatives_go_through_python(monkeypatch, fmu_dir, md):
         held = _record(inst, 0.05, 100)
         return np.vstack([first, ramp, held])
 
-    slow, fast, (n_fast, n) = _both(monkeypatch, fmu_dir, md, scenario)
+    slow, fast, (n_fast, n, n_sets) = _both(monkeypatch, fmu_dir, md, scenario)
     assert np.array_equal(slow, fast)
     assert n == 300 and n_fast == 200
 
@@ -123,7 +126,7 @@ def test_speed_ratio_changed_mid_run(monkeypatch, fmu_dir, md):
         inst.set(speed_ratio=0.2)
         return np.vstack([a, b, _record(inst, 0.05, 1000)])
 
-    slow, fast, (n_fast, n) = _both(monkeypatch, fmu_dir, md, scenario, {"speed_ratio": 0.3})
+    slow, fast, (n_fast, n, n_sets) = _both(monkeypatch, fmu_dir, md, scenario, {"speed_ratio": 0.3})
     assert np.array_equal(slow, fast)
     assert n_fast == n == 3000
 
@@ -134,6 +137,7 @@ def test_state_round_trip(monkeypatch, fmu_dir, md):
 
     def scenario(inst):
         _record(inst, 0.05, 500)
+        inst.set(force_ext=2e-3)  # set by the fast path, read back by the slave for the state
         state, t = inst.fmu.getFMUstate(), inst.t
         blob = inst.fmu.serializeFMUstate(state)
         first = _record(inst, 0.05, 500)
@@ -149,9 +153,9 @@ def test_state_round_trip(monkeypatch, fmu_dir, md):
         assert np.array_equal(first, again) and np.array_equal(first, third)
         return first
 
-    slow, fast, (n_fast, n) = _both(monkeypatch, fmu_dir, md, scenario)
+    slow, fast, (n_fast, n, n_sets) = _both(monkeypatch, fmu_dir, md, scenario)
     assert np.array_equal(slow, fast)
-    assert n_fast == n == 2000
+    assert n_fast == n == 2000 and n_sets == 1
 
 
 def test_convected_gust(monkeypatch, fmu_dir, md):
@@ -163,7 +167,7 @@ def test_convected_gust(monkeypatch, fmu_dir, md):
         inst.set(gust=0.01)
         return np.vstack([a, _record(inst, 0.05, 900)])
 
-    slow, fast, (n_fast, n) = _both(monkeypatch, fmu_dir, md, scenario, {"gust_convected": True})
+    slow, fast, (n_fast, n, n_sets) = _both(monkeypatch, fmu_dir, md, scenario, {"gust_convected": True})
     assert np.array_equal(slow, fast)
     assert n_fast == n == 1000
     lift = slow[:, ALL_OUTPUTS.index("lift")]
@@ -190,7 +194,7 @@ def test_divergent_run_ends_with_discard_at_the_same_time(monkeypatch, fmu_dir, 
         return np.array(rows), last, np.array(outputs)
 
     start = {"U": 1.2 * U_L, "alpha_s": 0.0, "eta_k": 0.0}
-    (rows_s, last_s, out_s), (rows_f, last_f, out_f), (n_fast, n) = _both(
+    (rows_s, last_s, out_s), (rows_f, last_f, out_f), (n_fast, n, n_sets) = _both(
         monkeypatch, fmu_dir, md, scenario, start
     )
     assert np.array_equal(rows_s, rows_f) and last_s == last_f and np.array_equal(out_s, out_f)
@@ -209,7 +213,7 @@ def test_steps_the_slave_must_see_still_reach_it(monkeypatch, fmu_dir, md):
         inst.fmu.doStep(inst.t, 1e9)
     assert exc.value.status == FMI_ERROR and "internal steps" in inst.errors()
     _record(inst, 0.05, 10)
-    n_fast, n = _fast_count(inst)
+    n_fast, n, _ = _fast_count(inst)
     assert n == 22 and n_fast == 20
     inst.fmu.freeInstance()
 
@@ -242,3 +246,27 @@ def test_the_kernels_output_map_is_the_formula_of_the_outputs(changes):
         scale = np.maximum(np.abs(expected), 1e-300)
         assert np.all(np.abs(got - expected) <= 1e-15 * scale), (step, got - expected)
         assert np.all(np.isfinite(got))
+
+
+def test_input_sets_the_slave_must_see_still_reach_it(monkeypatch, fmu_dir, md):
+    """With the fast path armed, a set the slave would refuse (out of range, flap_cmd without the
+    flap) or that needs it (the gust, a parameter) goes to the slave: the same errors and values
+    as with the fast path off; a value set by the fast path reads back, also through the slave
+    (fmi2GetReal of a variable the channel does not serve)."""
+
+    def scenario(inst):
+        _record(inst, 0.05, 20)
+        inst.set(moment_ext=1e-3)
+        values = [inst.get("moment_ext")[0]]
+        for bad in ({"moment_ext": 1e9}, {"flap_cmd": 0.1}):
+            with pytest.raises(FMICallException):
+                inst.set(**bad)
+        inst.set(gust=0.02)
+        values += inst.get("moment_ext", "flap_cmd", "gust", "U_L")
+        rows = _record(inst, 0.05, 20)
+        return np.concatenate([np.array(values), rows.ravel()]), inst.errors()
+
+    (slow, slow_err), (fast, fast_err), (n_fast, n, n_sets) = _both(monkeypatch, fmu_dir, md, scenario)
+    assert np.array_equal(slow, fast) and slow_err == fast_err
+    assert "moment_ext" in slow_err and "flap_cmd" in slow_err
+    assert n_sets == 1 and n == 40 and n_fast >= 38

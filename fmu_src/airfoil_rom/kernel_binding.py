@@ -167,11 +167,11 @@ load_library()
 def entry_points() -> dict[str, int]:
     """The addresses of the C functions a caller outside Python may run on a :class:`Kernel`'s
     handle (the pythonfmu front's doStep fast path, docs/fmi_host.md): ``ak_advance``,
-    ``ak_outputs``, ``ak_time``."""
+    ``ak_outputs``, ``ak_time``, ``ak_get_inputs``, ``ak_set_inputs``."""
     global _ENTRY_POINTS
     if _ENTRY_POINTS is None:
         lib = load_library()
-        names = ("ak_advance", "ak_outputs", "ak_time")
+        names = ("ak_advance", "ak_outputs", "ak_time", "ak_get_inputs", "ak_set_inputs")
         _ENTRY_POINTS = {name: C.cast(getattr(lib, name), C.c_void_p).value for name in names}
     return dict(_ENTRY_POINTS)
 
@@ -210,7 +210,7 @@ class Kernel:
         self._z = np.empty(self.n, dtype=complex)
         self._lmh = np.empty(3)
         self._out = np.empty(N_OUTPUTS)
-        self._work = np.empty(self.n_inputs)
+        self._work = np.empty(2 * self.n_inputs)
 
     def __del__(self):
         h, self._h = getattr(self, "_h", None), None
@@ -316,7 +316,8 @@ class Kernel:
 
     @property
     def work_address(self) -> int:
-        """The address of ``n_inputs`` doubles of work space (``ak_outputs``')."""
+        """The address of 2 ``n_inputs`` doubles of work space (``ak_outputs``' and the
+        front's for the inputs and their slopes)."""
         return self._work.ctypes.data
 
     def set_inputs(self, u0, u1=None) -> None:

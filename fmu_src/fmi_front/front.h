@@ -50,6 +50,8 @@
 
 /* slots of the outputs the fast path writes (fmi_layer.FAST_OUTPUT_SLOTS) */
 #define SHIM_FAST_OUTPUTS 16
+/* inputs it may set itself (fmi_layer.FAST_INPUT_SLOTS) */
+#define SHIM_FAST_INPUTS 4
 
 typedef struct {
     uint32_t magic;           /* SHIM_CHANNEL_MAGIC once the slave has bound the channel */
@@ -76,6 +78,15 @@ typedef struct {
     int32_t fast_status;   /* (front) the kernel's status of a fast step it did not finish */
     int32_t fast_n_out;    /* outputs of ak_outputs and their slots */
     int32_t fast_out_slot[SHIM_FAST_OUTPUTS];
+    uint64_t fast_get_inputs; /* the kernel's ak_get_inputs and ak_set_inputs */
+    uint64_t fast_set_inputs;
+    int32_t fast_n_inputs;    /* the kernel's n_inputs (fast_work: 2 n_inputs doubles) */
+    int32_t fast_n_set;       /* inputs the front sets itself: their slots, kernel channels, ranges */
+    int32_t fast_set_slot[SHIM_FAST_INPUTS];
+    int32_t fast_set_channel[SHIM_FAST_INPUTS];
+    double fast_set_limit[SHIM_FAST_INPUTS];
+    int32_t fast_inputs_dirty; /* (front) inputs set here since the slave last looked */
+    int32_t fast_pad;
 } Channel;
 
 _Static_assert(sizeof(Channel) == SHIM_CHANNEL_SIZE, "Channel differs from fmi_layer.Channel");
@@ -95,6 +106,7 @@ typedef struct {
     Channel *chan;   /* owned by the front, bound by the slave */
     int fast;        /* the fast path may be used (AIRFOIL_FMU_FAST_PATH at fmi2Instantiate) */
     uint64_t steps, fast_steps; /* fmi2DoStep calls that stepped, and those by the fast path */
+    uint64_t fast_sets;         /* fmi2SetReal calls of inputs done by the fast path */
 } Shim;
 
 extern const FmuVariableTable front_variables;
@@ -122,6 +134,11 @@ void front_touch_set(Shim *s, const fmi2ValueReference vr[], size_t nvr, FmuType
  * outputs and fmi2LastSuccessfulTime published), 0 if it goes to the slave, -1 if the kernel
  * stopped (the status left in the channel's fast_status for the slave, the path disarmed). */
 int front_fast_step(Shim *s, double t, double dt);
+
+/* fmi2SetReal of held inputs while the fast path is armed (front_fast.c): 1 if the values were
+ * set in the kernel here (the outputs and the inputs published), 0 if the call goes to the slave. */
+int front_fast_set(Shim *s, const fmi2ValueReference vr[], size_t nvr, FmuType type,
+                   const void *values);
 
 /* AIRFOIL_FMU_FAST_PATH=0 in the environment at fmi2Instantiate: 0, else 1. */
 int front_fast_wanted(void);

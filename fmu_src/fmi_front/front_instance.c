@@ -181,9 +181,10 @@ FMI2_Export fmi2Status fmi2Terminate(fmi2Component c)
     s->chan->fast_kernel = 0;
     if (s->steps > 0)
         fmu_logf(&s->log, fmi2OK, "logInfo",
-                 "fmi2Terminate: %llu of %llu steps were taken by the doStep fast path%s",
+                 "fmi2Terminate: %llu of %llu steps were taken by the doStep fast path, and "
+                 "%llu sets of inputs%s",
                  (unsigned long long)s->fast_steps, (unsigned long long)s->steps,
-                 s->fast ? "" : " (off: AIRFOIL_FMU_FAST_PATH=0)");
+                 (unsigned long long)s->fast_sets, s->fast ? "" : " (off: AIRFOIL_FMU_FAST_PATH=0)");
     return front_post(s, F.Terminate(s->inner));
 }
 
@@ -193,7 +194,7 @@ FMI2_Export fmi2Status fmi2Reset(fmi2Component c)
     Shim *s = front_begin(c, FMU_FN_Reset);
     if (s == NULL) return fmi2Error;
     front_touch(s, 0);
-    s->steps = s->fast_steps = 0;
+    s->steps = s->fast_steps = s->fast_sets = 0;
     fmi2Status st = F.Reset(s->inner);
     if (st >= fmi2Fatal) s->dead = 1;
     if (st >= fmi2Error) return st;

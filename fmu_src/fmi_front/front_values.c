@@ -36,7 +36,7 @@ GET(Boolean, fmi2Boolean, FMU_BOOLEAN)
         if (fmu_guard_variables(&s->log, &front_variables, FMU_FN_Set##Name, vr, nvr, value,     \
                                 TYPE, 1) != 0)                                                   \
             return fmi2Error;                                                                    \
-        if (nvr == 0) return fmi2OK;                                                             \
+        if (nvr == 0 || front_fast_set(s, vr, nvr, TYPE, value)) return fmi2OK;                 \
         front_touch_set(s, vr, nvr, TYPE);                                                       \
         return front_post(s, F.Set##Name(s->inner, vr, nvr, value));                             \
     }

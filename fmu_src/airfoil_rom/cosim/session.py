@@ -247,13 +247,21 @@ class CoSimSession:
                 return None
         elif integ.gust_hold is not None and integ.gust_hold != u0[2]:
             return None
+        held = ("force_ext", "moment_ext") + (("flap_cmd",) if self.spec.flap is not None else ())
         return {
             "kernel": kernel.handle,
             "output_map": ctypes_address(self._output_map),
             "info": kernel.info_address,
             "work": kernel.work_address,
             "max_step": self.spec.max_step,
+            "n_inputs": kernel.n_inputs,
+            # inputs whose set is set_input_values of one channel (the gust is not: its hold or line)
+            "settable": [(name, _CHANNEL[name], _INPUT_LIMITS[name]) for name in held],
         }
+
+    def forget_outputs(self) -> None:
+        """The kernel's inputs were set by the front's fast path: the outputs are computed anew."""
+        self._outputs = None
 
     def finish_failed_advance(self, status: int) -> None:
         """The end of a step the front's fast path took and the kernel did not finish (its
