@@ -7,6 +7,7 @@ Loaded by ``fmi_layer`` (never by its plain name); imports nothing of pythonfmu.
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import logging
 import threading
@@ -93,6 +94,52 @@ def set_derivatives(slave, vrs, values, variable, input_causality) -> None:
         CURRENT.slave = previous
         if slave._channel is not None:
             slave.publish(outputs_only=True)
+
+
+def fast_path_fields(n_outputs: int, n_inputs: int) -> list:
+    """The fields of the front's channel (``fmi_layer.Channel``, front.h ``Channel``) that belong
+    to its doStep fast path (fmu_src/fmi_front/front_fast.c, :func:`arm_fast_path`): the C entry
+    points and the run's addresses, the step bounds, the output slots, the inputs the front may set
+    itself, and the front's status and flag for the slave."""
+    u64, i32, f64 = ctypes.c_uint64, ctypes.c_int32, ctypes.c_double
+    addresses = ("kernel", "advance", "outputs", "time", "map", "info", "work")
+    return [(f"fast_{name}", u64) for name in addresses] + [
+        ("fast_max_step", f64),
+        ("fast_step_limit", f64),
+        ("fast_status", i32),
+        ("fast_n_out", i32),
+        ("fast_out_slot", i32 * n_outputs),
+        ("fast_get_inputs", u64),
+        ("fast_set_inputs", u64),
+        ("fast_n_inputs", i32),
+        ("fast_n_set", i32),
+        ("fast_set_slot", i32 * n_inputs),
+        ("fast_set_channel", i32 * n_inputs),
+        ("fast_set_limit", f64 * n_inputs),
+        ("fast_inputs_dirty", i32),
+        ("fast_pad", i32),
+    ]
+
+
+class FastPathHooks:
+    """The model's hooks of the front's doStep fast path (a base of ``fmi_layer.Slave``)."""
+
+    def fast_path(self):
+        """Hook: what the front's doStep fast path needs to take the next plain step without
+        Python (a dict: the addresses ``kernel``, ``advance``, ``outputs``, ``time``,
+        ``get_inputs``, ``set_inputs``, ``output_map``, ``info``, ``work``; ``max_step``,
+        ``step_limit``, ``n_inputs`` and ``settable``, (vr, kernel channel, limit) of the inputs
+        the front may set itself; the outputs go to ``output_vrs``), or None while a step needs
+        the slave. Asked in the step phase only. By default None: every step goes to the slave."""
+        return None
+
+    def fast_inputs_changed(self) -> None:
+        """Hook: the front's fast path set inputs in the model's kernel; read them back."""
+
+    def finish_fast_step(self, status: int) -> None:
+        """Hook: the front's fast path took a step that the kernel stopped with ``status``;
+        raise what the slave's step would have raised there (without advancing again)."""
+        raise RuntimeError(f"the fast path stopped with status {status}, but this slave has none")
 
 
 def publish(slave, outputs_only: bool = False) -> None:

@@ -185,28 +185,7 @@ class Channel(ctypes.Structure):
         ("info", ctypes.c_int32),
         ("valid", ctypes.c_uint8 * CHANNEL_SLOTS),
         ("value", ctypes.c_double * CHANNEL_SLOTS),
-        # the doStep fast path (fmu_src/fmi_front/front_fast.c; fmi_calls.arm_fast_path)
-        ("fast_kernel", ctypes.c_uint64),
-        ("fast_advance", ctypes.c_uint64),
-        ("fast_outputs", ctypes.c_uint64),
-        ("fast_time", ctypes.c_uint64),
-        ("fast_map", ctypes.c_uint64),
-        ("fast_info", ctypes.c_uint64),
-        ("fast_work", ctypes.c_uint64),
-        ("fast_max_step", ctypes.c_double),
-        ("fast_step_limit", ctypes.c_double),
-        ("fast_status", ctypes.c_int32),
-        ("fast_n_out", ctypes.c_int32),
-        ("fast_out_slot", ctypes.c_int32 * FAST_OUTPUT_SLOTS),
-        ("fast_get_inputs", ctypes.c_uint64),
-        ("fast_set_inputs", ctypes.c_uint64),
-        ("fast_n_inputs", ctypes.c_int32),
-        ("fast_n_set", ctypes.c_int32),
-        ("fast_set_slot", ctypes.c_int32 * FAST_INPUT_SLOTS),
-        ("fast_set_channel", ctypes.c_int32 * FAST_INPUT_SLOTS),
-        ("fast_set_limit", ctypes.c_double * FAST_INPUT_SLOTS),
-        ("fast_inputs_dirty", ctypes.c_int32),
-        ("fast_pad", ctypes.c_int32),
+        *calls.fast_path_fields(FAST_OUTPUT_SLOTS, FAST_INPUT_SLOTS),  # fmi_calls.arm_fast_path
     ]
 
 
@@ -241,7 +220,7 @@ def declare(slave: Fmi2Slave, var, getter) -> None:
     slave.register_variable(sv)
 
 
-class Slave(states.StateMixin, Fmi2Slave):
+class Slave(states.StateMixin, calls.FastPathHooks, Fmi2Slave):
     """Base of the project's slaves: life cycle, guarded get/set, the channel, FMU states.
 
     A subclass declares its variables with :meth:`declare` (their values live in ``values``
@@ -320,23 +299,6 @@ class Slave(states.StateMixin, Fmi2Slave):
     def current_outputs(self):
         """Hook: the values of ``output_vrs`` now (a list), or None if there is no model yet."""
         return None
-
-    def fast_path(self):
-        """Hook: what the front's doStep fast path needs to take the next plain step without
-        Python (a dict: the addresses ``kernel``, ``advance``, ``outputs``, ``time``,
-        ``get_inputs``, ``set_inputs``, ``output_map``, ``info``, ``work``; ``max_step``,
-        ``step_limit``, ``n_inputs`` and ``settable``, (vr, kernel channel, limit) of the inputs
-        the front may set itself; the outputs go to ``output_vrs``), or None while a step needs
-        the slave. Asked in the step phase only. By default None: every step goes to the slave."""
-        return None
-
-    def fast_inputs_changed(self) -> None:
-        """Hook: the front's fast path set inputs in the model's kernel; read them back."""
-
-    def finish_fast_step(self, status: int) -> None:
-        """Hook: the front's fast path took a step that the kernel stopped with ``status``;
-        raise what :meth:`step` would have raised there (without advancing again)."""
-        raise RuntimeError(f"the fast path stopped with status {status}, but this slave has none")
 
     @staticmethod
     def kind_of(var) -> str:
