@@ -25,7 +25,10 @@
  *   requested slot is valid.  The front clears the flags before passing on any call that may
  *   change them (only the outputs' flags for fmi2DoStep and a set of inputs), so a value
  *   served from memory is the one the slave would give; the slave publishes again at the end
- *   of each such call.
+ *   of each such call;
+ * - the doStep fast path (front_fast.c): the run's kernel and its entry points, armed by the
+ *   slave when the next step needs nothing of Python, disarmed by the front (front_touch)
+ *   before any call that may change the run.
  * Messages: the front gives pythonfmu its own logger callback (front_inner_logger) and turns
  * pythonfmu's debug logging on, so that it sees every message and passes it on under FMI 2.0's
  * rules (fmu_log.h): warnings and errors whatever loggingOn, information only with logging on.
