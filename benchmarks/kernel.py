@@ -12,7 +12,8 @@ it is compiled with gcc -O2 and times itself (median of 5 runs).
 Rows: ``simulate`` with dt_out 0.1 (target within 3x of the probe); the pythonfmu FMU through fmpy
 FMU2Slave at communication steps 0.05 (target within 10x) and 0.5, alpha read every step (the
 stepping loop, median of 3 instances after one that imports the FMU's bundled library, as the
-native rows; and the whole run with fmi2Instantiate to fmi2FreeInstance); per-step costs; a 400-point
+native rows; the whole run with fmi2Instantiate to fmi2FreeInstance; and at 0.05 with moment_ext set
+before every step, a controller's pattern); per-step costs; a 400-point
 bifurcation sweep (a plain loop over ``simulate``, tau 0-600 each, alpha(0) = 3 deg); and
 ``benchmarks/continuation.py`` (a branch through its folds).
 
@@ -161,6 +162,16 @@ with tempfile.TemporaryDirectory() as tmp:
         runs = [run() for _ in range(3)]
         out[f"fmu_{{dt}}"] = statistics.median(r[0] for r in runs)
         out[f"fmu_{{dt}}_run"] = statistics.median(r[1] for r in runs)
+    def controlled(dt=0.05):  # a controller's pattern: an input set before every step
+        f = instance()
+        n = int(round({t_end} / dt)); t = 0.0; a = vr["alpha"]; m = [vr["moment_ext"]]
+        t0 = time.perf_counter()
+        for i in range(n):
+            f.setReal(m, [1e-4 * math.sin(0.1 * t)]); f.doStep(t, dt); f.getReal([a]); t += dt
+        steps = time.perf_counter() - t0
+        f.terminate(); f.freeInstance()
+        return steps
+    out["fmu_0.05_set"] = statistics.median(controlled() for _ in range(3))
 print("RESULT " + json.dumps(out))
 """
 
@@ -361,7 +372,8 @@ def main(argv=None) -> int:
                           ("pythonfmu FMU (fmpy FMU2Slave), comm 0.05", "fmu_0.05", int(T_END / 0.05)),
                           ("pythonfmu FMU (fmpy FMU2Slave), comm 0.5", "fmu_0.5", int(T_END / 0.5)),
                           ("  comm 0.05, whole run (instantiate..free)", "fmu_0.05_run", int(T_END / 0.05)),
-                          ("  comm 0.5, whole run (instantiate..free)", "fmu_0.5_run", int(T_END / 0.5))):  # fmt: skip
+                          ("  comm 0.5, whole run (instantiate..free)", "fmu_0.5_run", int(T_END / 0.5)),
+                          ("  comm 0.05, moment_ext set every step", "fmu_0.05_set", int(T_END / 0.05))):  # fmt: skip
         for which, fig in figures.items():
             if key not in fig:  # a checkout whose benchmark has no such figure
                 continue
