@@ -422,7 +422,7 @@ class Slave(states.StateMixin, calls.FastPathHooks, Fmi2Slave):
         if not (isinstance(step_size, float) and math.isfinite(step_size) and step_size > 0):
             self.fail(f"doStep: the communication step size must be positive and finite, got {step_size!r}")
             return False
-        fast = calls.take_fast_status(self._channel)  # the front's fast path took this step, and the kernel stopped
+        fast = calls.take_fast_status(self._channel)  # the front's fast path took it, the kernel stopped
         try:
             t = self.model_time()
             off = t is not None and abs(current_time - t) > 1e-9 * max(1.0, abs(t))

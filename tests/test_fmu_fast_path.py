@@ -218,7 +218,9 @@ def test_steps_the_slave_must_see_still_reach_it(monkeypatch, fmu_dir, md):
     inst.fmu.freeInstance()
 
 
-@pytest.mark.parametrize("changes", [{}, {"flap": True}, {"gust_convected": True}], ids=["paper", "flap", "convected"])
+@pytest.mark.parametrize(
+    "changes", [{}, {"flap": True}, {"gust_convected": True}], ids=["paper", "flap", "convected"]
+)
 def test_the_kernels_output_map_is_the_formula_of_the_outputs(changes):
     """``ak_outputs`` (kernel/outputs.c, which both paths call) against the outputs' definitions
     written here from the kernel's state y and loads (l, m, m_h of Eq. 30): h, alpha, their rates,

@@ -241,7 +241,8 @@ class Kernel:
         self._check(self.lib.ak_set_region(self._h, key, *map(_ptr, arrays)), "ak_set_region")
 
     def set_slope_load_rows(self, Ls) -> None:
-        self._check(self.lib.ak_set_slope_load_rows(self._h, _ptr(_f64(Ls, (self.n_inputs, 3)))), "slope rows")
+        rows = _f64(Ls, (self.n_inputs, 3))
+        self._check(self.lib.ak_set_slope_load_rows(self._h, _ptr(rows)), "slope rows")
 
     def half_size(self, key: int) -> int:
         return self.lib.ak_half_size(self._h, key)
@@ -397,7 +398,11 @@ class Kernel:
     def set_line_state(self, scalars, points, knots) -> None:
         knots = _f64(knots).reshape(-1, KNOT_SIZE)
         status = self.lib.ak_line_set(
-            self._h, _ptr(_f64(scalars, (5,))), _ptr(_f64(points, (3 * self.n_points,))), _ptr(knots), len(knots)
+            self._h,
+            _ptr(_f64(scalars, (5,))),
+            _ptr(_f64(points, (3 * self.n_points,))),
+            _ptr(knots),
+            len(knots),
         )
         if status != OK:
             raise ValueError("the convected gust's state is invalid (U, knots or per-point records)")

@@ -10,9 +10,8 @@ Time is tau = omega_alpha t throughout.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
-
 from ctypes import addressof as ctypes_address
+from dataclasses import dataclass
 
 import numpy as np
 
