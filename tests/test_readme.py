@@ -19,12 +19,21 @@ BLOCKS = re.findall(r"```python\n(.*?)```", README, re.S)
 
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory, fmu_path, controller_fmu_path):
-    """A folder laid out as after ``make fmu``: dist/ holds both FMUs."""
+    """A folder laid out as after ``make fmu``: dist/ holds the three FMUs."""
+    from native_lib import native_fmu
+
     d = tmp_path_factory.mktemp("readme")
     (d / "dist").mkdir()
     shutil.copy(fmu_path, d / "dist" / "AeroelasticAirfoil.fmu")
+    shutil.copy(native_fmu(), d / "dist" / "AeroelasticAirfoilNative.fmu")
     shutil.copy(controller_fmu_path, d / "dist" / "PitchController.fmu")
     return d
+
+
+def _with(code: str, fmu: str) -> str:
+    """A README block with the airfoil FMU ``fmu`` in the place of AeroelasticAirfoil.fmu."""
+    assert code.count('"dist/AeroelasticAirfoil.fmu"') == 1
+    return code.replace('"dist/AeroelasticAirfoil.fmu"', f'"dist/{fmu}"')
 
 
 def _run(code: str, cwd) -> str:
@@ -37,16 +46,22 @@ def test_the_readme_has_three_fmu_examples_and_a_library_snippet():
     assert len(BLOCKS) == 4
     assert "simulate_fmu" in BLOCKS[0] and "FMU2Slave" in BLOCKS[1] and "PitchController" in BLOCKS[2]
     assert "import airfoil_rom" in BLOCKS[3]
+    assert "with `AeroelasticAirfoilNative.fmu` in its place the first two\nprint the same digits" in README
 
 
-def test_simulate_fmu_example_prints_the_lco_the_readme_states(workdir):
-    out = _run(BLOCKS[0], workdir)
+FMUS = ["AeroelasticAirfoil.fmu", "AeroelasticAirfoilNative.fmu"]
+
+
+@pytest.mark.parametrize("fmu", FMUS)
+def test_simulate_fmu_example_prints_the_lco_the_readme_states(workdir, fmu):
+    out = _run(_with(BLOCKS[0], fmu), workdir)
     assert out.strip() == "LCO pitch between -0.7539 and 0.9180 deg"
     assert "prints `LCO pitch between -0.7539 and 0.9180 deg`" in README
 
 
-def test_fmu2slave_example_changes_the_speed_during_the_run(workdir):
-    out = _run(BLOCKS[1], workdir)
+@pytest.mark.parametrize("fmu", FMUS)
+def test_fmu2slave_example_changes_the_speed_during_the_run(workdir, fmu):
+    out = _run(_with(BLOCKS[1], fmu), workdir)
     lines = out.strip().splitlines()
     assert len(lines) == 2
     assert lines[0].endswith("peak |alpha| = 0.9180 deg") and lines[1].endswith("peak |alpha| = 2.2175 deg")
