@@ -86,9 +86,24 @@ def test_libcosim_runs_the_native_fmu_as_the_pythonfmu_fmu_runs(fmu_dir, md):
 def test_fmpy_command_line_runs_the_native_fmu(fmu_dir, md, tmp_path):
     out = tmp_path / "native.csv"
     fmpy_cli = Path(sys.executable).with_name("fmpy")
-    cmd = [str(fmpy_cli) if fmpy_cli.exists() else "fmpy", "simulate", str(native_fmu()), "--stop-time", "200",
-           "--output-interval", "0.05", "--start-values", "alpha0", "0.04", "speed_ratio", "0.8",
-           "--output-variables", *NAMES, "--output-file", str(out)]
+    cmd = [
+        str(fmpy_cli) if fmpy_cli.exists() else "fmpy",
+        "simulate",
+        str(native_fmu()),
+        "--stop-time",
+        "200",
+        "--output-interval",
+        "0.05",
+        "--start-values",
+        "alpha0",
+        "0.04",
+        "speed_ratio",
+        "0.8",
+        "--output-variables",
+        *NAMES,
+        "--output-file",
+        str(out),
+    ]
     proc = _run(cmd)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     with out.open() as f:
