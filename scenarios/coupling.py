@@ -297,8 +297,9 @@ def _gust_step(plant, UL, lin, out) -> dict:
     U_c = 0.5 * UL
     ss = linear_state_space(U_c)
     g = 0.01
-    plant.start({"U": U_c, **lin, "alpha0": 0.0})  # from rest
-    plant.set_inputs(gust=g)
+    # from rest, the gust set in initialization mode: a step at tau = 0 (set during the run without a
+    # derivative, the uniform gust would follow the FMU's first-order hold over the next step instead)
+    plant.start({"U": U_c, **lin, "alpha0": 0.0, "gust": g})
     tr = plant.run(60.0, 0.5)
     # every sample, tau = 0 included: with the input set, the FMU's outputs at tau = 0 are
     # those of the state just after the step (y = x + T_g g, the export's t = 0+)
