@@ -43,12 +43,15 @@ check-win64: $(STAMP)
 	  $(SUDO) apt-get install -y -qq --no-install-recommends gcc-mingw-w64-x86-64 wine64; fi
 	NATIVE_REQUIRE_WIN64=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_native_c_host.py -k win64
 
-# the default run (under 5 minutes on 2 cores); the endurance runs (marked slow) are test-slow
+# the default run (under 5 minutes on 2 cores); the endurance runs (marked slow) are test-slow.
+# Tests run on one worker process per core (pytest-xdist), at most 4: each worker builds the FMUs
+# it uses once, so more workers would spend more on builds than they save.
+TEST_WORKERS ?= $(shell $(PYTHON) -c "import os; print(min(4, os.cpu_count() or 1))")
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS)
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -m slow
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) -m slow
 
 lint: $(STAMP)
 	$(BIN)/ruff check fmu_src tests benchmarks

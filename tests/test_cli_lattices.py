@@ -101,6 +101,7 @@ def test_an_explicit_R_that_splits_a_pair_is_refused_before_the_basis_is_built(t
     assert not cache.exists() or list(cache.iterdir()) == []
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_refining_M_with_the_default_relaxation_converges():
     """A 5-chord wake (n_wake = 5 M), M = 20, 40, 80, default options: w = 0.996^(40/M), and U_L
     converges (README "Lattices": 6.292, 6.286, 6.282): the change from M = 40 to 80 is smaller

@@ -198,6 +198,7 @@ def test_controller_flap_output_closes_the_loop_exactly_like_the_library(fmu_dir
     assert np.abs(got[:, 1]).max() > 1e-4  # the flap is driven
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_flap_control_scenario_runs_small_and_its_verdicts_hold(
     fmu_path, controller_fmu_path, tmp_path, monkeypatch
 ):

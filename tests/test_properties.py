@@ -72,6 +72,7 @@ def test_property_rom_builds(section, stiffness, rom, U):
     assert np.all(np.isfinite(system.eigenvalues()))
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 @settings(PROPERTY, max_examples=400)
 @given(section=sections(), rom=small_roms, frac=st.floats(0.0, 0.999))
 def test_property_stable_below_the_computed_flutter_speed(section, rom, frac):
@@ -101,6 +102,7 @@ def test_property_short_nonlinear_run_is_finite(section, stiffness, rom, frac, a
     assert np.abs(res.alpha).max() < ar.ALPHA_LIMIT
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 @needs_fmu
 @settings(PROPERTY, max_examples=120)
 @given(section=sections(), stiffness=stiffnesses, frac=st.floats(0.05, 0.95), alpha0=st.floats(-0.1, 0.1))

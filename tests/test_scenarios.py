@@ -48,6 +48,7 @@ def test_fig04_eigenvalues(tmp_path):
     assert len((tmp_path / "continuous_eigenvalues.csv").read_text().splitlines()) == 201
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_fig05_lift(tmp_path):
     r = fig05_lift.run(tmp_path, n_k=12)
     fig05_lift.plot(r, tmp_path)
@@ -85,6 +86,7 @@ def test_fig08_bifurcation_tiny(tmp_path):
     assert (tmp_path / "continuation_up.csv").exists() and (tmp_path / "fig08_bifurcation.png").exists()
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_fig09_12_tiny(tmp_path):
     r = fig09_12_lco.run(tmp_path, mode="tiny", workers=2)
     r["figures"] = fig09_12_lco.plot(r, tmp_path)
@@ -117,6 +119,7 @@ def test_fig13_eta_k_tiny(tmp_path):
     }
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_validation_tiny(tmp_path):
     r = validation.run(tmp_path, mode="tiny")
     assert r["cases"]["linear"]["max_rel_error_alpha"] < 1e-8
@@ -136,6 +139,7 @@ def _summary(task):
     return r.summary["alpha_max_deg"], len(r.alpha_peaks)
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_sweep_is_identical_in_process_pool_and_dask_local_cluster():
     """The scenarios' points (through the FMU) on the library's executor, the one airfoil-rom sweep uses."""
     tasks = [_task(0.3), _task(0.6)]
@@ -146,6 +150,7 @@ def test_sweep_is_identical_in_process_pool_and_dask_local_cluster():
     assert all(math.isfinite(a) for a, _ in serial)
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_coupling_tiny(tmp_path, tmp_path_factory):
     import os
 
@@ -174,6 +179,7 @@ def test_coupling_tiny(tmp_path, tmp_path_factory):
     )  # every sample of tau = 0-60 step 0.5, 0 included
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_fig05_gust_against_wagner_and_theodorsen(tmp_path):
     r = fig05_lift.run(tmp_path, n_k=6)
     g = r["gust"]
@@ -182,6 +188,7 @@ def test_fig05_gust_against_wagner_and_theodorsen(tmp_path):
         assert abs(g[key]["rom"]["amplitude_error"]) < 0.05 and abs(g[key]["rom"]["phase_error_deg"]) < 5
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_fig05_gust_step_early_time_static_correction_acts_only_at_tau_0(tmp_path):
     """The static correction of Eq. (29) is proportional to dW/dtau' (Eqs. 28-29), so in the harmonic
     response it is a polynomial c1 s + c2 s^2 with no constant or rational part: for a step it acts only

@@ -59,6 +59,7 @@ def _rows(text: str) -> int:
     return max(0, text.count("\n") - 1)
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_a_pool_of_two_and_a_local_dask_cluster_give_the_same_file(reference, tmp_path):
     for how in (("--workers", "2"), ("--scheduler", "local", "--workers", "2")):
         p = sweep("lco", *GRID, *RUN, "--out", "s.csv", *how, cwd=tmp_path)
@@ -269,6 +270,7 @@ def test_the_fmu_path_refuses_a_grid_over_a_parameter_the_fmu_fixes(fmu_path, tm
     assert not (tmp_path / "bad.csv").exists()
 
 
+@pytest.mark.slow  # a minute or more on 2 cores: make test-slow, .ci/run
 def test_the_fmu_path_gives_the_library_rows(fmu_path, tmp_path):
     """Consistency check of two paths through the same integrator (the pythonfmu FMU runs the
     library's session, one communication step per output step): equal to the bit."""
