@@ -111,3 +111,15 @@ class Instance(FmuInstance):
     def log(self, status: int | None = None) -> str:
         """The messages (of this status only, if given)."""
         return "\n".join(m for s, m in self.messages if status is None or s == status)
+
+
+def fmpy_simulate_command(fmu, stop_time, step, start: dict, outputs, out) -> list[str]:
+    """The ``fmpy simulate`` command line a user types (the venv's fmpy script where there is one)."""
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("fmpy")
+    cmd = [str(script) if script.exists() else "fmpy", "simulate", str(fmu), "--stop-time", str(stop_time)]
+    cmd += ["--output-interval", str(step), "--start-values"]
+    cmd += [str(x) for kv in start.items() for x in kv]
+    return cmd + ["--output-variables", *outputs, "--output-file", str(out)]

@@ -23,7 +23,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 fmpy = pytest.importorskip("fmpy")
-from fmu_instance import Instance, reference  # noqa: E402
+from fmu_instance import Instance, fmpy_simulate_command, reference  # noqa: E402
 
 pytestmark = pytest.mark.skipif(
     platform.system() != "Linux" or platform.machine() != "x86_64",
@@ -43,25 +43,7 @@ def _run_python(code: str, timeout=240) -> subprocess.CompletedProcess:
 
 def test_fmpy_command_line(fmu_path, start, tmp_path):
     out = tmp_path / "cli.csv"
-    fmpy_cli = Path(sys.executable).with_name("fmpy")
-    cmd = [
-        str(fmpy_cli) if fmpy_cli.exists() else "fmpy",
-        "simulate",
-        str(fmu_path),
-        "--stop-time",
-        "50",
-        "--output-interval",
-        "0.05",
-        "--start-values",
-        "alpha0",
-        "0.04",
-        "--output-variables",
-        "h",
-        "alpha",
-        "lift",
-        "--output-file",
-        str(out),
-    ]
+    cmd = fmpy_simulate_command(fmu_path, 50, 0.05, {"alpha0": 0.04}, ("h", "alpha", "lift"), out)
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stderr
     data = np.genfromtxt(out, delimiter=",", names=True)

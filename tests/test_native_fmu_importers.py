@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from fmu_instance import Instance  # noqa: E402
+from fmu_instance import Instance, fmpy_simulate_command  # noqa: E402
 from native_lib import native_fmu  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,25 +85,7 @@ def test_libcosim_runs_the_native_fmu_as_the_pythonfmu_fmu_runs(fmu_dir, md):
 
 def test_fmpy_command_line_runs_the_native_fmu(fmu_dir, md, tmp_path):
     out = tmp_path / "native.csv"
-    fmpy_cli = Path(sys.executable).with_name("fmpy")
-    cmd = [
-        str(fmpy_cli) if fmpy_cli.exists() else "fmpy",
-        "simulate",
-        str(native_fmu()),
-        "--stop-time",
-        "200",
-        "--output-interval",
-        "0.05",
-        "--start-values",
-        "alpha0",
-        "0.04",
-        "speed_ratio",
-        "0.8",
-        "--output-variables",
-        *NAMES,
-        "--output-file",
-        str(out),
-    ]
+    cmd = fmpy_simulate_command(native_fmu(), 200, 0.05, {"alpha0": 0.04, "speed_ratio": 0.8}, NAMES, out)
     proc = _run(cmd)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     with out.open() as f:
