@@ -16,11 +16,11 @@ Both FMUs go through one pipeline (:func:`build_fmu`), described per FMU by an
    build record: for the airfoil a data folder ``airfoil_fmu_data/`` with the default lattice's
    basis (``airfoil_rom.export_basis``, so that initialisation does not compute a matrix
    logarithm) and ``build.json`` (the start values, among them the stated default U
-   :data:`DEFAULT_U`, the linear flutter speed U_L of the default model computed here by the
+   :data:`build_facts.DEFAULT_U`, the linear flutter speed U_L of the default model computed here by the
    library, and the digest of the bundled sources).
 2. ``pythonfmu.FmuBuilder.build_FMU`` with the FMU's capability flags. The slave's ``to_xml``
    adds units, min/max, UnitDefinitions and a complete ModelStructure to what pythonfmu writes.
-3. Give the model description a GUID that is its own digest (:func:`stable_guid`): the GUID
+3. Give the model description a GUID that is its own digest (:func:`build_facts.stable_guid`): the GUID
    changes when, and only when, the model description does.
 4. Compile the front ``fmu_src/fmi_front/*.c`` (needs a C compiler, ``$CC`` or ``cc``;
    ``-Wall -Wextra``, any warning fails the build) with a generated ``front_config.h``: the
@@ -43,14 +43,12 @@ import importlib.util
 import json
 import os
 import platform
-import re
 import shutil
 import subprocess
 import sys
 import sysconfig
 import tempfile
 import time
-import uuid
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -65,6 +63,7 @@ if str(SRC) not in sys.path:
     sys.path.insert(0, str(SRC))
 
 import build_native  # noqa: E402  (beside this file: the native FMU's build)
+from build_facts import DEFAULT_U, DEFAULT_U_FRACTION, stable_guid  # noqa: E402  (beside this file)
 
 #: Project files (folders or modules, under fmu_src/) bundled into every FMU's resources/.
 BUNDLED = ("airfoil_rom", "fmi_layer.py", "fmi_description.py", "fmi_states.py", "fmi_calls.py")
@@ -74,12 +73,6 @@ PLATFORM = "linux64"
 
 #: Flags passed to the C compiler; a warning fails the build.
 CFLAGS = ("-std=gnu11", "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-fvisibility=hidden")
-
-#: The AeroelasticAirfoil FMU's default U, stated: 0.3 U_L of the default model (U_L = 6.2859
-#: from its ROM root locus) rounded to 4 digits, so that no build pins digits of U_L that
-#: another CPU or BLAS computes differently. The build checks it against the U_L it computes.
-DEFAULT_U = 1.886
-DEFAULT_U_FRACTION = 0.3
 
 _TYPES = ("Real", "Integer", "Boolean", "String")
 _CAUSALITY = {
@@ -235,21 +228,6 @@ def _load_script(spec: FmuSpec):
 def _layer(spec: FmuSpec = None):
     """The slaves' fmi_layer (as the slave script loaded it: under its private name)."""
     return _load_script(spec or AIRFOIL).fmi_layer
-
-
-# -- the model description's GUID -------------------------------------------------------------
-
-_GUID_RE = re.compile(rb'(<fmiModelDescription\b[^>]*?\bguid=")([^"]*)(")', re.S)
-_DATE_RE = re.compile(rb'\bgenerationDateAndTime="[^"]*"')
-
-
-def stable_guid(md_xml: bytes) -> tuple[bytes, str]:
-    """(the model description with its GUID replaced, the GUID): a UUID from the SHA-256 of the
-    model description without its GUID and generation date, so that the same model description
-    always gets the same GUID and any change to it a new one."""
-    content = _DATE_RE.sub(b"", _GUID_RE.sub(rb"\1\3", md_xml, count=1))
-    guid = str(uuid.UUID(bytes=hashlib.sha256(content).digest()[:16], version=5))
-    return _GUID_RE.sub(lambda m: m.group(1) + guid.encode() + m.group(3), md_xml, count=1), guid
 
 
 # -- the front ---------------------------------------------------------------------------------

@@ -42,6 +42,8 @@ if str(SRC) not in sys.path:
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from build_facts import DEFAULT_U, stable_guid  # noqa: E402  (beside this file)
+
 IDENTIFIER = "AeroelasticAirfoilNative"
 BASIS_FILE = "lattice_basis.bin"
 #: the FMI front's units the native FMU links (the rest of fmu_src/fmi_front is the pythonfmu front)
@@ -142,7 +144,6 @@ def model_description(lattice) -> bytes:
     with the start values build_fmu gives it), renamed, with this FMU's capabilities, lattice and
     sources, and a GUID that is its digest."""
     import airfoil_rom
-    import build_fmu
 
     spec = _table()
     slave = _slave_module()
@@ -150,7 +151,7 @@ def model_description(lattice) -> bytes:
         data = Path(tmp) / slave.DATA_DIR
         data.mkdir()
         info = {
-            "parameter_defaults": spec.parameter_defaults(U=build_fmu.DEFAULT_U),
+            "parameter_defaults": spec.parameter_defaults(U=DEFAULT_U),
             "library_version": airfoil_rom.__version__,
         }
         (data / slave.BUILD_INFO).write_text(json.dumps(info))
@@ -193,7 +194,7 @@ def model_description(lattice) -> bytes:
         elif sv.get("causality") == "input":
             sv.set("description", sv.get("description") + _INPUT_NOTE)
     md_xml = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
-    return build_fmu.stable_guid(md_xml)[0]
+    return stable_guid(md_xml)[0]
 
 
 def strip_native_notes(description: str) -> str:
@@ -480,11 +481,7 @@ def check_fmu(fmu: Path) -> list[str]:
     with zipfile.ZipFile(fmu) as z:
         names = set(z.namelist())
         root = ElementTree.fromstring(z.read("modelDescription.xml"))
-    import build_fmu
-
-    if build_fmu.stable_guid(ElementTree.tostring(root, encoding="utf-8", xml_declaration=True))[
-        1
-    ] != root.get("guid"):
+    if stable_guid(ElementTree.tostring(root, encoding="utf-8", xml_declaration=True))[1] != root.get("guid"):
         problems.append("the GUID is not the model description's digest")
     listed = {f.get("name") for f in root.iter("File")}
     needed = {f"sources/{n}" for n in _source_names(".c") + _source_names(".h")} | {f"resources/{BASIS_FILE}"}

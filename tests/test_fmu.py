@@ -120,9 +120,9 @@ def test_build_validates_and_describes_every_variable(fmu_path, md, U_L):
         assert v[name].causality == "input" and float(v[name].start) == 0.0
     # defaults: the paper's case; U the stated 1.886, which is 0.3 U_L to its 4 digits (the
     # rounding: at most 5e-4 relative, here 1.2e-4)
-    import build_fmu
+    import build_facts
 
-    assert float(v["U"].start) == build_fmu.DEFAULT_U == 1.886
+    assert float(v["U"].start) == build_facts.DEFAULT_U == 1.886
     assert float(v["U"].start) == pytest.approx(0.3 * U_L, rel=5e-4)
     # every parameter whose range is an interval has it as min/max (open bounds as their closure)
     for name, lo, hi in (("a", -1, 1), ("x_alpha", -1, 1), ("relaxation", 0, 1), ("flap_hinge", -1, 1)):
@@ -170,19 +170,20 @@ def test_build_validates_and_describes_every_variable(fmu_path, md, U_L):
 def test_the_guid_is_the_model_descriptions_digest_and_a_rebuild_keeps_it(fmu_path, md, tmp_path):
     """The GUID changes when, and only when, the model description does: a second build gives the
     same GUID (pythonfmu's was random at every build), and it is the SHA-256-based UUID of the
-    model description without its GUID and date (build_fmu.stable_guid), so any change of the
+    model description without its GUID and date (build_facts.stable_guid), so any change of the
     model description changes it."""
     from fmpy import read_model_description
 
+    import build_facts
     import build_fmu
 
     again = read_model_description(str(build_fmu.build(tmp_path, verbose=False)))
     assert again.guid == md.guid
     with zipfile.ZipFile(fmu_path) as z:
         xml = z.read("modelDescription.xml")
-    assert build_fmu.stable_guid(xml)[1] == md.guid
+    assert build_facts.stable_guid(xml)[1] == md.guid
     changed = xml.replace(b'modelName="AeroelasticAirfoil"', b'modelName="AeroelasticAirfoil2"', 1)
-    assert build_fmu.stable_guid(changed)[1] != md.guid
+    assert build_facts.stable_guid(changed)[1] != md.guid
 
 
 # -- equality with the library -------------------------------------------------------
