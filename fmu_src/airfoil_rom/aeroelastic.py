@@ -143,8 +143,16 @@ import numpy as np
 
 from ._blas import single_threaded_blas
 from .flap import DEFAULT_HINGE, flap_downwash, flap_geometry, hinge_load_vectors
-from .parameter_table import U_MAX
-from .parameters import FlapParams, LatticeParams, PitchStiffness, RomParams, SectionParams, check_range
+from .parameter_table import ALPHA_LIMIT, H_LIMIT, U_MAX
+from .parameters import (
+    FlapParams,
+    LatticeParams,
+    PitchStiffness,
+    RomParams,
+    SectionParams,
+    check_finite,
+    check_range,
+)
 from .reduction import AeroModel, full_aero_model, reduced_aero_model
 from .structure import damping_matrix, linear_stiffness_matrix, mass_matrix, pitch_moment
 from .vortex_lattice import lattice_geometry
@@ -347,9 +355,6 @@ class AeroelasticSystem:
         """State vector with zero aerodynamic (and flap) states and the given structural initial
         conditions; h0 and alpha0 (rad) inside the divergence bounds H_LIMIT and ALPHA_LIMIT (the
         FMU's ranges), the rates finite (ValueError naming the bad one)."""
-        from .parameters import check_finite
-        from .piecewise import ALPHA_LIMIT, H_LIMIT
-
         y = np.zeros(self.n)
         y[self.i_h] = check_range("h0", h0, -H_LIMIT, H_LIMIT)
         y[self.i_alpha] = check_range("alpha0", alpha0, -ALPHA_LIMIT, ALPHA_LIMIT)
