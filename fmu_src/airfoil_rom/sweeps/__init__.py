@@ -3,7 +3,8 @@
 ``airfoil_rom.sweep(quantity, grid, workers=..., scheduler=..., out=...)`` (:func:`.driver.sweep`):
 
 * :mod:`.grid` - axes (``start:stop:count``, comma lists) and their product;
-* :mod:`.quantities` - what a point computes: ``flutter``, ``lco``, ``orbit``;
+* :mod:`.quantities` - what a point computes: ``flutter``, ``lco``, ``orbit`` (:mod:`.fmu_point`:
+  an lco point through an FMU; :mod:`.point`: the row of a point, either way);
 * :mod:`.executor` - this process, a process pool, a Dask LocalCluster or cluster;
 * :mod:`.store` - the resumable CSV and its side-car JSON of units;
 * :mod:`.plots` - the plot that fits.

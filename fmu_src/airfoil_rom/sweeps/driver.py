@@ -19,13 +19,13 @@ import numpy as np
 from ..cosim.spec import DEFAULT_SPEED_FRACTION
 from .executor import check_scheduler, iter_results
 from .grid import Grid, GridError, check_axis_names
+from .point import compute
 from .quantities import (
     QUANTITIES,
     SAMPLES_PER_PERIOD,
     TABLE,
     Column,
     PointJob,
-    compute,
     model_values,
     settings_of,
     shortest_period,

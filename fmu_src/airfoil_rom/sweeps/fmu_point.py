@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from .grid import GridError
+from .quantities import QUANTITIES, TABLE, analyse_window, missing_row, window_indices
 
 __all__ = ["check_fmu_parameters", "fmu_lyapunov", "lco_through_fmu"]
 
@@ -111,7 +112,6 @@ def lco_through_fmu(job) -> tuple:
     from fmpy.fmi1 import FMICallException
 
     from ..fmu_runner import worker_runner
-    from .quantities import QUANTITIES, _missing, analyse_window, window_indices
 
     st = job.settings
     params = dict(job.params)
@@ -121,14 +121,14 @@ def lco_through_fmu(job) -> tuple:
     try:
         runner.start(params)
     except FMICallException as exc:
-        return _missing("lco", f"the FMU refused the parameters ({exc}); its log says why", kind="")
+        return missing_row("lco", f"the FMU refused the parameters ({exc}); its log says why", kind="")
     U, UL = runner.get_real("U", "U_L")
     n_out, i0 = window_indices(st)
     try:
         tr = runner.run(n_out * st.dt_out, st.dt_out, record_from=i0 * st.dt_out)
     except FMICallException:
         msg = "divergent motion: the FMU stopped with fmi2Error (its log says where)"
-        return _missing("lco", msg, U=U, U_L=UL, kind="divergent", diverged=True)
+        return missing_row("lco", msg, U=U, U_L=UL, kind="divergent", diverged=True)
     alpha_s = dict(job.params).get("alpha_s", _default("alpha_s"))
 
     def lyapunov():
@@ -152,6 +152,4 @@ def lco_through_fmu(job) -> tuple:
 
 
 def _default(name: str):
-    from .quantities import TABLE
-
     return TABLE[name].default

@@ -14,8 +14,8 @@
 * ``orbit`` - shooting and Floquet stability (:func:`airfoil_rom.find_periodic_orbit`) of the
   orbit reached from the initial pitch (``airfoil-rom lco``).
 
-A point is a :class:`PointJob` (picklable: it goes to worker processes); :func:`compute`
-returns its row, one value per column of the quantity, in the columns' order. A point that
+A point is a :class:`PointJob` (picklable: it goes to worker processes); its row
+(:func:`.point.compute`) is, one value per column of the quantity, in the columns' order. A point that
 has no result (a divergent motion, no flutter crossing, no orbit) is a row too, with its
 message. Each point runs with single-threaded BLAS (:mod:`airfoil_rom._blas`), so a row does
 not depend on the process that computed it.
@@ -28,11 +28,20 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .._blas import single_threaded
 from ..cosim.spec import PARAMETERS, parameter_defaults, validate_parameters
 from ..parameters import LatticeParams, PitchStiffness, RomParams, SectionParams
 
-__all__ = ["Column", "Quantity", "QUANTITIES", "PointJob", "compute", "shortest_period"]
+__all__ = [
+    "Column",
+    "Quantity",
+    "QUANTITIES",
+    "PointJob",
+    "flutter_row",
+    "lco_row",
+    "orbit_row",
+    "missing_row",
+    "shortest_period",
+]
 
 #: Output samples per shortest structural period below which an lco sweep refuses dt_out: the
 #: extremes come from the cubic Hermite interpolant of (x, x'), whose error for a sinusoid
@@ -250,33 +259,7 @@ def _speed(job: PointJob, spec) -> tuple[float, float, str]:
     return U, UL, why
 
 
-def compute(job: PointJob) -> tuple:
-    """The row of one point (the quantity's columns, in order).
-
-    A numerical failure the point functions do not expect (a singular matrix, an overflow) is
-    the point's row with its message, so that one odd point does not stop a long sweep; any
-    other exception is a bug and propagates.
-    """
-    with single_threaded():
-        try:
-            if job.quantity == "flutter":
-                return _flutter(job)
-            if job.quantity == "orbit":
-                return _orbit(job)
-            if job.fmu is not None:
-                from .fmu_point import lco_through_fmu
-
-                return lco_through_fmu(job)
-            return _lco(job)
-        except (ValueError, RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            return _missing(job.quantity, f"failed: {type(exc).__name__}: {exc}", **_failed_kind(job))
-
-
-def _failed_kind(job: PointJob) -> dict:
-    return {"kind": ""} if job.quantity == "lco" else {}
-
-
-def _missing(quantity: str, message: str, **known) -> tuple:
+def missing_row(quantity: str, message: str, **known) -> tuple:
     """A row with no result: NaN / 0 / False / "" except the values given."""
     out = []
     for c in QUANTITIES[quantity].columns:
@@ -289,7 +272,7 @@ def _missing(quantity: str, message: str, **known) -> tuple:
     return tuple(out)
 
 
-def _flutter(job: PointJob) -> tuple:
+def flutter_row(job: PointJob) -> tuple:
     from ..flutter import flutter_speed
     from ..pk_method import pk_flutter
     from ..vg_method import vg_flutter
@@ -297,7 +280,7 @@ def _flutter(job: PointJob) -> tuple:
     try:
         spec = _resolved(job)
     except ValueError as exc:
-        return _missing("flutter", f"rom: {exc}")
+        return missing_row("flutter", f"rom: {exc}")
     sec, lat, rom = spec.section, spec.lattice, spec.rom
     methods = {
         "rom": lambda: flutter_speed(sec, lat, rom),
@@ -353,7 +336,7 @@ def window_indices(settings: LcoSettings) -> tuple[int, int]:
     return n_out, math.ceil(settings.window_start() / dt - 1e-9)
 
 
-def _lco(job: PointJob) -> tuple:
+def lco_row(job: PointJob) -> tuple:
     from ..aeroelastic import aeroelastic_system
     from ..integrator import DivergenceError
     from ..simulation import simulate
@@ -363,13 +346,13 @@ def _lco(job: PointJob) -> tuple:
         spec = _resolved(job)
         U, UL, _ = _speed(job, spec)
     except ValueError as exc:
-        return _missing("lco", str(exc), kind="")
+        return missing_row("lco", str(exc), kind="")
     system = aeroelastic_system(U, spec.section, spec.stiffness, spec.lattice, spec.rom)
     y0 = system.initial_state(h0=spec.h0, alpha0=spec.alpha0, hdot0=spec.hdot0, alphadot0=spec.alphadot0)
     try:
         res = simulate(system, y0, st.tau_end, dt_out=st.dt_out, h_max=spec.max_step)
     except DivergenceError as exc:
-        return _missing("lco", str(exc), U=U, U_L=UL, kind="divergent", diverged=True)
+        return missing_row("lco", str(exc), U=U, U_L=UL, kind="divergent", diverged=True)
     _, i0 = window_indices(st)
     w = slice(i0, None)
 
@@ -425,7 +408,7 @@ def _library_lyapunov(system, y_end, t_total: float, max_step: float) -> float |
     return lam
 
 
-def _orbit(job: PointJob) -> tuple:
+def orbit_row(job: PointJob) -> tuple:
     from ..aeroelastic import aeroelastic_system
     from ..periodic_orbits import ShootingError, find_periodic_orbit
 
@@ -433,12 +416,12 @@ def _orbit(job: PointJob) -> tuple:
         spec = _resolved(job)
         U, UL, _ = _speed(job, spec)
     except ValueError as exc:
-        return _missing("orbit", str(exc))
+        return missing_row("orbit", str(exc))
     system = aeroelastic_system(U, spec.section, spec.stiffness, spec.lattice, spec.rom)
     try:
         orb = find_periodic_orbit(system, alpha0=spec.alpha0, t_settle=job.settings.t_settle)
     except (ShootingError, RuntimeError) as exc:
-        return _missing("orbit", f"no periodic orbit: {exc}", U=U, U_L=UL)
+        return missing_row("orbit", f"no periodic orbit: {exc}", U=U, U_L=UL)
     d = orb.to_dict()
     d.update(
         U=U,
