@@ -1,5 +1,6 @@
-/* Internal interface of the eigensolver: eigen.c (reduction and QR iteration), eigvec.c
- * (eigenvectors), balance.c (balancing). */
+/* Internal interface of the eigensolver, in layers: balance.c (balancing) and eigvec.c (the Schur
+ * form's eigenvectors) under eigen.c (reduction and QR iteration) under eigdecomp.c (the numpy
+ * form and the region decomposition). */
 #ifndef NATIVE_EIGEN_INTERNAL_H
 #define NATIVE_EIGEN_INTERNAL_H
 
