@@ -1,4 +1,5 @@
-"""The native FMU's linear algebra (fmu_src/native/linalg.c, eigen.c, eigvec.c, eigdecomp.c) against numpy/LAPACK.
+"""The native FMU's linear algebra (fmu_src/native/linalg.c, eigen.c, eigvec.c, eigdecomp.c) against
+numpy/LAPACK.
 
 The C units are built and called through ctypes (tests/native_lib.py). The references are
 numpy.linalg (LAPACK dgeev, dgesv, zgesv) on the same matrices: the model's own state matrices
