@@ -1,5 +1,5 @@
-/* Internal interface of the assembly (assembly.c: the coupled rows and the integrator split;
- * assembly_loads.c: the gust columns and the load rows; flutter.c: the linear system). */
+/* Internal interface of assembly.c (the coupled rows and the integrator split) for flutter.c (the
+ * linear system); it works on coupling.h's matrices and assembly_loads.h's layout. */
 #ifndef NATIVE_ASSEMBLY_INTERNAL_H
 #define NATIVE_ASSEMBLY_INTERNAL_H
 
@@ -7,39 +7,7 @@
 
 #include "assembly.h"
 #include "basis.h"
-
-#define AT(a, ld, i, j) (a)[(size_t)(i) * (size_t)(ld) + (size_t)(j)]
-
-/* The matrices of the derivation at one U (airfoil_rom.aeroelastic._Coupling), views into the
- * basis and scratch arrays in the system's block. u = [h, alpha(, beta)] has nd coordinates; the
- * state blocks are q = [0, R), u = [R, R + nd), v = u' = [R + nd, ns). */
-typedef struct {
-    int R, nd, ns, M, nw;
-    double U, dx;
-    const double *P;      /* M x M, K_a^-1 */
-    const double *PKwPsi; /* M x R view (leading dimension nw) of P K_w Psi */
-    const double *Bq;     /* R x M: the first R rows of Phi^T A_c^-1 C_c */
-    double *E1, *E2;      /* M x nd: W = E1 u' + U E2 u (Eq. 34 and the flap's columns) */
-    double *Q1, *Q2;      /* nd x M: Eq. (31) with 1/(pi mu r_alpha^2); zero row for beta */
-    double *Q1P, *Q2P, *Q1K, *Q2K; /* nd x M: Q1 P, Q2 P, Q1 PKwKs, Q2 PKwKs */
-    double *PKwKs;        /* M x M: P K_w K_s C_c (zero without the static correction) */
-    double *PE1, *PE2, *KE1, *KE2; /* M x nd: P E1, P E2, PKwKs E1, PKwKs E2 */
-    double *Y;            /* R x M: Lam_R^-1 Bq_R */
-    double *Mbar, *Klin, *Cbar; /* nd x nd */
-    double *F1, *F2, *G1, *G2, *H1, *H2, *xi; /* M: load vectors (Eq. 32, flap.py), vortex points */
-    double *A_inv, *lu;   /* ns x ns */
-    int *piv;             /* ns */
-    double *Ga_y, *Ga_yd, *Gd_y, *Gd_yd; /* M x ns: circulation rows */
-    double *d_g, *b_g;    /* ns */
-    double *d_G, *b_G;    /* ns x M (convected gust only) */
-} nat_coupling_;
-
-/* Lay out the system's block: assign the system's and the coupling's arrays from base (or only
- * count if base is NULL); return the number of doubles. */
-size_t nat_layout_(nat_system *s, nat_coupling_ *w, double *base, int R, int nd, int M, int convected);
-
-/* The gust columns (uniform and, if s->gust_convected, per point) and the load rows. */
-void nat_gust_and_loads_(nat_system *s, nat_coupling_ *w);
+#include "coupling.h"
 
 /* The coupled system up to the integrator split (A_bar, B_bar, A0, A_lin, e, B_in) into s, with
  * w's scratch filled; the configuration must have passed nat_config_check. */

@@ -5,8 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "assembly.h"
-#include "assembly_internal.h"
+#include "assembly_loads.h"
 #include "linalg.h"
 
 size_t nat_layout_(nat_system *s, nat_coupling_ *w, double *base, int R, int nd, int M, int convected)
