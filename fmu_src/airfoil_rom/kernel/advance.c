@@ -2,7 +2,8 @@
  * crossings of alpha = +-alpha_s located on the step's cubic Hermite interpolant of
  * (alpha, alpha') and refined on the integrator itself to rounding (exit, graze, switch back,
  * resting on a boundary; at most AK_MAX_EVENTS a step). The divergence bounds are checked on
- * every committed sub-step; on failure the state stays at the last good one.
+ * every committed sub-step; on failure the state stays at the last good one. ak_simulate runs
+ * many output rows of advances (the library's simulate with held inputs in one call).
  *
  * Henon, M., 1982. On the numerical computation of Poincare maps. Physica D 5, 412-414.
  */
@@ -438,4 +439,44 @@ int ak_advance(ak_kernel *k, double dt, ak_info *info)
             ak_window_off(k);
     }
     return st;
+}
+
+int ak_simulate(ak_kernel *k, int n_rows, double dt, const double *U, double *Y, double *Ydot, double *L,
+                int *rows_done, ak_info *info)
+{
+    /* n_rows outputs every dt: before row i the channels 0..3 take U[i] (if given, held), then
+     * the state, its derivative and the loads after the advance go to row i (each may be NULL) */
+    if (!k || n_rows < 0 || !rows_done)
+        return AK_BAD_ARGUMENT;
+    int n = k->n;
+    *rows_done = 0;
+    for (int i = 0; i < n_rows; ++i) {
+        if (U) {
+            int changed = 0;
+            for (int c = 0; c < AK_CHANNELS; ++c)
+                changed |= U[i * AK_CHANNELS + c] != k->u0[c] || k->u1[c] != 0.0;
+            if (changed) {
+                ak_rereference(k);
+                for (int c = 0; c < AK_CHANNELS; ++c) {
+                    k->u0[c] = U[i * AK_CHANNELS + c];
+                    k->u1[c] = 0.0;
+                }
+                k->has_slopes = 0;
+                for (int c = 0; c < k->n_in; ++c)
+                    k->has_slopes |= k->u1[c] != 0.0;
+                ak_invalidate_forcing(k);
+            }
+        }
+        int st = ak_advance(k, dt, info);
+        if (st != AK_OK)
+            return st;
+        if (Y)
+            ak_get_state(k, Y + (size_t)i * (size_t)n, NULL);
+        if (Ydot)
+            ak_derivative(k, Ydot + (size_t)i * (size_t)n);
+        if (L)
+            ak_loads(k, L + (size_t)i * 3);
+        *rows_done = i + 1;
+    }
+    return AK_OK;
 }

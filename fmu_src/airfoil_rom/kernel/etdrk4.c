@@ -28,6 +28,14 @@
 
 #include "kernel_internal.h"
 
+double ak_re_dot(const cplx *a, const cplx *b, int m)
+{
+    double s = 0.0;
+    for (int j = 0; j < m; ++j)
+        s += creal(a[j] * b[j]);
+    return s;
+}
+
 /* 1/(j+3)!, j = 11..0: the Taylor series of phi3 (truncation below 1e-17 for |x| < 0.2) */
 static const double PHI3_TAYLOR[12] = {
     1.0 / 87178291200.0, 1.0 / 6227020800.0, 1.0 / 479001600.0, 1.0 / 39916800.0,

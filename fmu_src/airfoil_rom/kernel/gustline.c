@@ -33,6 +33,8 @@ void ak_line_release(ak_line *L)
     free(L->knots);
 }
 
+void ak_window_off(ak_kernel *k) { k->win.on = 0; }
+
 static double knot_x(const ak_line *L, const double *kn, double t) { return kn[K_X] + L->U * (t - kn[K_T]); }
 
 static double ramp_width(const ak_line *L, const double *kn, int i)

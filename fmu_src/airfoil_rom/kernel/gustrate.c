@@ -16,8 +16,6 @@
 
 #include "kernel_internal.h"
 
-void ak_window_off(ak_kernel *k) { k->win.on = 0; }
-
 void ak_window_mid(ak_kernel *k, double t_mid)
 {
     for (int i = 0; i < k->cfg.n_points; ++i) {

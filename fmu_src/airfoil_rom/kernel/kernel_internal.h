@@ -89,7 +89,12 @@ struct ak_kernel {
     ak_window win;
 };
 
+/* The units in layers, each calling only those above it in this list (create.c and snapshot.c,
+ * the entries on top, call any):
+ * etdrk4.c (pure) <- region.c <- gustline.c <- gustrate.c <- state.c <- advance.c <- create.c */
+
 /* etdrk4.c */
+double ak_re_dot(const cplx *a, const cplx *b, int m);
 void ak_phi(cplx x, cplx *e, cplx *p1, cplx *p2, cplx *p3);
 void ak_step_coefficients(const ak_kernel *k, const ak_rdata *R, double h, ak_step *S);
 int ak_step_alloc(ak_step *S, int m);
@@ -106,16 +111,9 @@ const ak_rdata *ak_creg(const ak_kernel *k, int r);
 const cplx *ak_forcing_at(ak_kernel *k, int r, double t, cplx *buf);
 const cplx *ak_forcing_slope(ak_kernel *k, int r);
 void ak_invalidate_forcing(ak_kernel *k);
+void ak_rereference(ak_kernel *k);
 /* mode: 1 cached, 0 the step's remainder, 2 a sub-step */
 const ak_step *ak_coefficients(ak_kernel *k, ak_rdata *R, double h, int mode);
-double ak_re_dot(const cplx *a, const cplx *b, int m);
-int ak_region_of(const ak_kernel *k, double alpha, double alphadot, double alphaddot);
-double ak_alpha_ddot(ak_kernel *k, int r, const cplx *z, double t);
-void ak_y_hat_of(const ak_kernel *k, int r, const cplx *z, double *y);
-void ak_rereference(ak_kernel *k);
-
-/* advance.c */
-int ak_advance_plain(ak_kernel *k, double dt, ak_info *info);
 
 /* gustline.c */
 int ak_line_apply(ak_kernel *k, double t_lim);
@@ -124,12 +122,20 @@ int ak_line_reserve(ak_kernel *k, int n);
 /* the line's events on the point values u0p, u1p (n_points each) at time t, up to t_lim */
 int ak_line_apply_to(ak_line *L, int M, double *u0p, double *u1p, double t, double t_lim);
 double ak_line_next_event_of(const ak_line *L);
+void ak_window_off(ak_kernel *k);
 
 /* gustrate.c */
 void ak_window_mid(ak_kernel *k, double t_mid);
 void ak_window_close(ak_kernel *k, double h);
-void ak_window_off(ak_kernel *k);
 void ak_window_ahead(ak_kernel *k);
 double ak_window_rate(const ak_kernel *k, int i, int *used);
+
+/* state.c */
+int ak_region_of(const ak_kernel *k, double alpha, double alphadot, double alphaddot);
+double ak_alpha_ddot(ak_kernel *k, int r, const cplx *z, double t);
+void ak_y_hat_of(const ak_kernel *k, int r, const cplx *z, double *y);
+
+/* advance.c */
+int ak_advance_plain(ak_kernel *k, double dt, ak_info *info);
 
 #endif

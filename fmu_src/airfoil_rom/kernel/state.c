@@ -178,17 +178,6 @@ void ak_loads(const ak_kernel *k, double *lmh)
     }
 }
 
-void ak_rereference(ak_kernel *k)
-{
-    /* the inputs' values at the current time (with slopes, the reference moves to t) */
-    if (k->has_slopes && k->t != k->t_ref) {
-        for (int c = 0; c < k->n_in; ++c)
-            k->u0[c] += k->u1[c] * (k->t - k->t_ref);
-        ak_invalidate_forcing(k);
-    }
-    k->t_ref = k->t;
-}
-
 int ak_set_inputs(ak_kernel *k, const double *u0, const double *u1)
 {
     if (!k || !u0)
@@ -258,42 +247,3 @@ void ak_set_event_log(ak_kernel *k, double *buf, int cap)
 
 int ak_event_log_count(const ak_kernel *k) { return k->log_n; }
 
-int ak_simulate(ak_kernel *k, int n_rows, double dt, const double *U, double *Y, double *Ydot, double *L,
-                int *rows_done, ak_info *info)
-{
-    /* n_rows outputs every dt: before row i the channels 0..3 take U[i] (if given, held), then
-     * the state, its derivative and the loads after the advance go to row i (each may be NULL) */
-    if (!k || n_rows < 0 || !rows_done)
-        return AK_BAD_ARGUMENT;
-    int n = k->n;
-    *rows_done = 0;
-    for (int i = 0; i < n_rows; ++i) {
-        if (U) {
-            int changed = 0;
-            for (int c = 0; c < AK_CHANNELS; ++c)
-                changed |= U[i * AK_CHANNELS + c] != k->u0[c] || k->u1[c] != 0.0;
-            if (changed) {
-                ak_rereference(k);
-                for (int c = 0; c < AK_CHANNELS; ++c) {
-                    k->u0[c] = U[i * AK_CHANNELS + c];
-                    k->u1[c] = 0.0;
-                }
-                k->has_slopes = 0;
-                for (int c = 0; c < k->n_in; ++c)
-                    k->has_slopes |= k->u1[c] != 0.0;
-                ak_invalidate_forcing(k);
-            }
-        }
-        int st = ak_advance(k, dt, info);
-        if (st != AK_OK)
-            return st;
-        if (Y)
-            ak_get_state(k, Y + (size_t)i * (size_t)n, NULL);
-        if (Ydot)
-            ak_derivative(k, Ydot + (size_t)i * (size_t)n);
-        if (L)
-            ak_loads(k, L + (size_t)i * 3);
-        *rows_done = i + 1;
-    }
-    return AK_OK;
-}
