@@ -39,7 +39,7 @@ from test_gust_loads_references import kussner, sears_le
 
 import airfoil_rom as ar
 from airfoil_rom import theodorsen
-from airfoil_rom.aeroelastic import load_vectors
+from airfoil_rom.coupling import load_vectors
 from airfoil_rom.lift_response import gust_step_response
 from airfoil_rom.vortex_lattice import discrete_matrices, kernel_matrices, lattice_geometry
 

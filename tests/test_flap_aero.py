@@ -43,7 +43,7 @@ from scipy.integrate import quad
 
 import airfoil_rom as ar
 from airfoil_rom import theodorsen
-from airfoil_rom.aeroelastic import downwash_matrices, load_vectors
+from airfoil_rom.coupling import downwash_matrices, load_vectors
 from airfoil_rom.flap import flap_downwash, hinge_load_vectors
 from airfoil_rom.lift_response import flap_transfer, load_transfer
 from airfoil_rom.parameters import FlapParams

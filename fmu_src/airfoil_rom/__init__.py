@@ -19,10 +19,11 @@ Quick start::
 
 from __future__ import annotations
 
-from .aeroelastic import AeroelasticSystem, aeroelastic_system, downwash_matrices, load_vectors
+from .aeroelastic import AeroelasticSystem, aeroelastic_system
 from .branch_switching import switch_branch
 from .classical_flutter import flutter_summary
 from .continuation import Branch, SystemFamily, band_onset_ratio, continue_branch
+from .coupling import downwash_matrices, load_vectors
 from .dynamics import MotionClass, classify_motion, largest_lyapunov, periodicity, poincare_section
 from .flutter import FlutterPoint, RootLocus, flutter_speed, root_locus
 from .flutter_equation import NoFlutterCrossing

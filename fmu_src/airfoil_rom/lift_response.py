@@ -41,7 +41,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .aeroelastic import downwash_matrices, load_vectors
+from .coupling import downwash_matrices, load_vectors
 from .flap import DEFAULT_HINGE, flap_downwash, hinge_load_vectors
 from .lattice_basis import lattice_basis
 from .parameters import LatticeParams, RomParams, check_range

@@ -117,7 +117,7 @@ int nat_config_check(const nat_basis *b, const nat_config *c, char *msg, size_t 
 }
 
 /* lattice_geometry, load_vectors (Eq. 32), hinge_load_vectors (flap.py), downwash_matrices
- * (Eq. 34) with flap_downwash, and _coupling's Q1, Q2, M_bar, K_bar, C_bar (structure.py,
+ * (Eq. 34) with flap_downwash, and section_coupling's Q1, Q2, M_bar, K_bar, C_bar (structure.py,
  * with _flap_extension's actuator entries). */
 static void section_matrices(nat_system *s, nat_coupling_ *w, const nat_config *c)
 {
@@ -216,7 +216,7 @@ static int static_correction(nat_coupling_ *w, const nat_basis *b, int on, char 
     return NAT_OK;
 }
 
-/* _aerodynamic_rows (Eq. 38b), _kinematic_rows and _structural_rows (Eqs. 31, 36 / Appendix A
+/* aerodynamic_rows (Eq. 38b), kinematic_rows and structural_rows (Eqs. 31, 36 / Appendix A
  * with U A_c32 moved to the u' column of B_bar). */
 static void coupled_rows(nat_system *s, nat_coupling_ *w, const nat_basis *b)
 {
@@ -281,7 +281,7 @@ static void coupled_rows(nat_system *s, nat_coupling_ *w, const nat_basis *b)
     }
 }
 
-/* _integrator_split: A_bar^-1 (unit rows of beta, beta'' kept exact with a flap), A0 = A_bar^-1 B0
+/* integrator_split: A_bar^-1 (unit rows of beta, beta'' kept exact with a flap), A0 = A_bar^-1 B0
  * with B0 = B_bar without the linear pitch spring, e = -A_bar^-1 (pitch row), B_in; and A_lin. */
 static int integrator_split(nat_system *s, nat_coupling_ *w, const nat_config *c, char *msg, size_t len)
 {

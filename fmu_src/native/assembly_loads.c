@@ -1,7 +1,7 @@
 /* The gust columns and the load rows of the coupled system, and the layout of its memory block
- * (see assembly.h): airfoil_rom.aeroelastic's _uniform_gust_columns, _convected_gust_columns,
- * _circulation_rows (Eqs. 13a, 25, 29, 33) and AeroelasticSystem.load_rows / gust_load_rows
- * (Eq. 30). */
+ * (see assembly.h): airfoil_rom.gust_columns' uniform_gust_columns, convected_gust_columns,
+ * airfoil_rom.coupling.circulation_rows (Eqs. 13a, 25, 29, 33) and AeroelasticSystem.load_rows /
+ * gust_load_rows (Eq. 30). */
 #include <stdlib.h>
 #include <string.h>
 
@@ -92,7 +92,7 @@ static void matvec(int n, const double *a, const double *x, double *y)
     nat_matmul(n, n, 1, a, x, y);
 }
 
-/* _uniform_gust_columns: W += U g 1_M; b_g multiplies g, d_g multiplies g' and is removed by
+/* uniform_gust_columns: W += U g 1_M; b_g multiplies g, d_g multiplies g' and is removed by
  * y = y_hat + T_g g, T_g = A_bar^-1 d_g. */
 static void uniform_gust(nat_system *s, nat_coupling_ *w)
 {
@@ -132,7 +132,7 @@ static void uniform_gust(nat_system *s, nat_coupling_ *w)
     }
 }
 
-/* _convected_gust_columns: the uniform gust's columns per collocation point (1_M -> e_i). */
+/* convected_gust_columns: the uniform gust's columns per collocation point (1_M -> e_i). */
 static void convected_gust(nat_system *s, nat_coupling_ *w)
 {
     int i, j, R = w->R, nd = w->nd, ns = w->ns, M = w->M, v0 = R + nd;
@@ -164,7 +164,7 @@ static void convected_gust(nat_system *s, nat_coupling_ *w)
     }
 }
 
-/* _circulation_rows: Gamma_a = Ga_y y + Ga_yd y', Gamma_a' = Gd_y y + Gd_yd y' (M x ns each). */
+/* circulation_rows: Gamma_a = Ga_y y + Ga_yd y', Gamma_a' = Gd_y y + Gd_yd y' (M x ns each). */
 static void circulation_rows(nat_coupling_ *w)
 {
     int i, k, R = w->R, nd = w->nd, ns = w->ns, M = w->M, u0 = R, v0 = R + nd;

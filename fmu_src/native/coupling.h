@@ -1,4 +1,4 @@
-/* The matrices of the derivation at one U (airfoil_rom.aeroelastic._Coupling) that the assembly
+/* The matrices of the derivation at one U (airfoil_rom.coupling.Coupling) that the assembly
  * files (assembly.c, assembly_loads.c) and flutter.c share, and the row-major element macro. */
 #ifndef NATIVE_COUPLING_H
 #define NATIVE_COUPLING_H
@@ -7,7 +7,7 @@
 
 #define AT(a, ld, i, j) (a)[(size_t)(i) * (size_t)(ld) + (size_t)(j)]
 
-/* The matrices of the derivation at one U (airfoil_rom.aeroelastic._Coupling), views into the
+/* The matrices of the derivation at one U (airfoil_rom.coupling.Coupling), views into the
  * basis and scratch arrays in the system's block. u = [h, alpha(, beta)] has nd coordinates; the
  * state blocks are q = [0, R), u = [R, R + nd), v = u' = [R + nd, ns). */
 typedef struct {

@@ -9,8 +9,8 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import fields
 
-from ..aeroelastic import U_MAX
 from ..lattice_basis import lattice_basis
+from ..parameter_table import U_MAX
 from ..parameters import LatticeParams, RomParams, SectionParams
 from .spec import _TABLE, PARAMETERS, validate_parameters
 
