@@ -11,7 +11,15 @@ import numpy as np
 
 from .hermite import hermite_stationary_point
 
-__all__ = ["local_extrema", "response_summary", "dominant_frequency"]
+__all__ = ["SAMPLES_PER_PERIOD", "local_extrema", "response_summary", "dominant_frequency"]
+
+#: Output samples per shortest structural period (:func:`airfoil_rom.structure.shortest_period`)
+#: below which ``airfoil-rom simulate --dt-out`` and an lco sweep refuse the output step. The
+#: extremes are read off the cubic Hermite interpolant of (x, x'), whose error for a sinusoid of
+#: frequency omega sampled every dt is at most (omega dt)^4/384 of its amplitude: 8 samples per
+#: period (omega dt = pi/4) bound it by 1e-3 (measured at 0.3 U_L: alpha_max 0.918087 deg at
+#: dt_out 0.1, 0.918061 at 2.0, 0.929 at 5, 1.121 and a frequency of 0.069 instead of 0.244 at 20).
+SAMPLES_PER_PERIOD = 8
 
 
 def local_extrema(t, x, xdot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

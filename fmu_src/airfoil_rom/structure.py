@@ -23,6 +23,8 @@ Departures from the printed paper
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .parameters import PitchStiffness, SectionParams
@@ -36,6 +38,7 @@ __all__ = [
     "freeplay_moment",
     "cubic_moment",
     "pitch_region",
+    "shortest_period",
 ]
 
 
@@ -59,6 +62,12 @@ def damping_matrix(sec: SectionParams) -> np.ndarray:
 def linear_stiffness_matrix(sec: SectionParams, pitch: float = 1.0) -> np.ndarray:
     """K_bar of Eq. (9) with pitch entry ``pitch`` (1 for the linear spring, 0 in freeplay)."""
     return np.array([[sec.omega_ratio**2 / sec.r_alpha**2, 0.0], [0.0, pitch]])
+
+
+def shortest_period(section: SectionParams) -> float:
+    """Shortest in-vacuo structural period in tau: 2 pi / the highest coupled natural frequency (Eq. 9)."""
+    w2 = np.linalg.eigvals(np.linalg.solve(mass_matrix(section), linear_stiffness_matrix(section))).real
+    return 2.0 * math.pi / math.sqrt(max(float(w2.max()), 1e-300))
 
 
 def freeplay_moment(alpha, alpha_s: float):

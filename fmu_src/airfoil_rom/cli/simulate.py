@@ -13,8 +13,8 @@ import numpy as np
 from ..aeroelastic import aeroelastic_system
 from ..integrator import DivergenceError
 from ..parameters import ParameterRangeError, check_range
-from ..response import response_summary
-from ..structure import linear_stiffness_matrix, mass_matrix
+from ..response import SAMPLES_PER_PERIOD, response_summary
+from ..structure import shortest_period
 from . import model as cm
 from . import options as opt
 from .errors import EXIT_DIVERGED, EXIT_OK, CliError, error_line, note, warn
@@ -22,12 +22,6 @@ from .outputs import STDOUT, check_output, emit, open_output
 from .stepping import simulate_chunks
 
 NAME = "simulate"
-#: Samples per shortest structural period below which simulate refuses --dt-out. The extremes
-#: are read off the cubic Hermite interpolant of (x, x'), whose error for a sinusoid of frequency
-#: omega sampled every dt is at most (omega dt)^4/384 of its amplitude: 8 samples per period
-#: (omega dt = pi/4) bound it by 1e-3 (measured at 0.3 U_L: alpha_max 0.918087 deg at dt_out 0.1,
-#: 0.918061 at 2.0, 0.929 at 5, 1.121 and a frequency of 0.069 instead of 0.244 at 20).
-SAMPLES_PER_PERIOD = 8
 #: Largest number of output samples after --transient held in memory for the summary (5 arrays
 #: of float64: 80 MB, and a zero-padded FFT of at most 2^24 points); the CSV is streamed and the
 #: samples before --transient are not kept.
@@ -108,12 +102,6 @@ def register(sub):
     return p
 
 
-def _shortest_period(sec) -> float:
-    """Shortest in-vacuo structural period in tau: 2 pi / the highest coupled natural frequency (Eq. 9)."""
-    w2 = np.linalg.eigvals(np.linalg.solve(mass_matrix(sec), linear_stiffness_matrix(sec))).real
-    return 2.0 * math.pi / math.sqrt(max(float(w2.max()), 1e-300))
-
-
 def _checked(flag: str, value, lo, hi, lo_open=False, hi_open=False, why="") -> float:
     try:
         return check_range(flag, value, lo, hi, lo_open, hi_open)
@@ -124,7 +112,7 @@ def _checked(flag: str, value, lo, hi, lo_open=False, hi_open=False, why="") -> 
 def _time_grid(args, sec) -> tuple[float, float, int, int, float]:
     """(tau_end, dt_out, output steps, first index after the transient, transient), checked."""
     tau_end = _checked("--tau-end", args.tau_end, 0.0, TAU_END_MAX, lo_open=True)
-    T = _shortest_period(sec)
+    T = shortest_period(sec)
     dt = _checked(
         "--dt-out",
         args.dt_out,

@@ -17,18 +17,18 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.spec import DEFAULT_SPEED_FRACTION
+from ..response import SAMPLES_PER_PERIOD
+from ..structure import shortest_period
 from .executor import check_scheduler, iter_results
 from .grid import Grid, GridError, check_axis_names
 from .point import compute
 from .quantities import (
     QUANTITIES,
-    SAMPLES_PER_PERIOD,
     TABLE,
     Column,
     PointJob,
     model_values,
     settings_of,
-    shortest_period,
 )
 from .store import SweepFile, check_output, format_row, jsonable, parse_rows
 

@@ -40,14 +40,8 @@ __all__ = [
     "lco_row",
     "orbit_row",
     "missing_row",
-    "shortest_period",
 ]
 
-#: Output samples per shortest structural period below which an lco sweep refuses dt_out: the
-#: extremes come from the cubic Hermite interpolant of (x, x'), whose error for a sinusoid
-#: sampled every dt is at most (omega dt)^4/384 of its amplitude, 1e-3 at 8 samples a period
-#: (the rule of ``airfoil-rom simulate --dt-out``).
-SAMPLES_PER_PERIOD = 8
 #: Local maxima of alpha and h kept per lco point (the last ones of the window): the points
 #: of a bifurcation diagram (a period-k orbit shows k of them, chaos a cloud).
 N_PEAKS = 32
@@ -210,14 +204,6 @@ def model_values(job: PointJob) -> dict:
     values = parameter_defaults(U=1.0)
     values.update(dict(job.params))
     return values
-
-
-def shortest_period(section) -> float:
-    """Shortest in-vacuo structural period in tau: 2 pi / the highest coupled natural frequency."""
-    from ..structure import linear_stiffness_matrix, mass_matrix
-
-    w2 = np.linalg.eigvals(np.linalg.solve(mass_matrix(section), linear_stiffness_matrix(section))).real
-    return 2.0 * math.pi / math.sqrt(max(float(w2.max()), 1e-300))
 
 
 _FLUTTER_CACHE: dict[tuple, tuple[float, str]] = {}
