@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .parameters import LatticeParams, check_range
+from .parameters import LatticeParams, check_parameter
 from .vortex_lattice import lattice_geometry
 
 __all__ = ["FlapGeometry", "flap_geometry", "flap_downwash", "hinge_load_vectors", "DEFAULT_HINGE"]
@@ -74,7 +74,7 @@ def flap_geometry(lat: LatticeParams, hinge: float = DEFAULT_HINGE) -> FlapGeome
     ``hinge`` must lie strictly inside the chord, (-1, 1), and leave at least one element on
     the flap and on the rest of the chord.
     """
-    hinge = check_range("flap_hinge", hinge, -1.0, 1.0, lo_open=True, hi_open=True)
+    hinge = check_parameter("flap_hinge", hinge)
     M, dx = lat.n_chord, lat.dx
     j = int(round((hinge + 1.0) / dx))
     if not 1 <= j <= M - 1:

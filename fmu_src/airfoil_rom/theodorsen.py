@@ -64,7 +64,7 @@ import numpy as np
 import scipy.integrate
 from scipy.special import j0, j1, kve
 
-from .parameters import SectionParams, check_range
+from .parameters import SectionParams, check_parameter, check_range
 
 __all__ = [
     "theodorsen_function",
@@ -349,7 +349,7 @@ def lift_coefficient_pitch(k, a: float, C: TheodorsenSpec = None):
     complex or ndarray of complex
     """
     k = _check_array("k", k, 0.0, None, lo_open=True)
-    a = check_range("a", a, -1.0, 1.0, lo_open=True, hi_open=True)
+    a = check_parameter("a", a)
     Ck = _C_values(k, C)
     L_h = 1.0 - 2j * Ck / k
     L_alpha = 0.5 - 1j * (1.0 + 2.0 * Ck) / k - 2.0 * Ck / k**2
@@ -402,8 +402,8 @@ def flap_t_functions(hinge: float, a: float = 0.0) -> dict[str, float]:
     Glauert angle of the hinge cos(theta_h) = -c, T10 = pi - theta_h + sin(theta_h): the steady
     flap lift is c_l/beta = 2 T10.
     """
-    c = check_range("flap_hinge", hinge, -1.0, 1.0, lo_open=True, hi_open=True)
-    a = check_range("a", a, -1.0, 1.0, lo_open=True, hi_open=True)
+    c = check_parameter("flap_hinge", hinge)
+    a = check_parameter("a", a)
     s = math.sqrt(1.0 - c * c)
     A = math.acos(c)
     T = {}
@@ -473,7 +473,7 @@ def theodorsen_loads(k, motion: str = "flap", a: float = -0.5, hinge: float = 0.
     C : lift-deficiency function as for :func:`lift_coefficient_plunge`.
     """
     k = _check_array("k", k, 0.0, None)
-    a = check_range("a", a, -1.0, 1.0, lo_open=True, hi_open=True)
+    a = check_parameter("a", a)
     T = flap_t_functions(hinge, a)
     c = float(hinge)
     pi = np.pi
