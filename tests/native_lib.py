@@ -29,7 +29,7 @@ NATIVE_DIR = Path(__file__).resolve().parents[1] / "fmu_src" / "native"
 #: the C units of part 1 (linear algebra, basis, assembly, U_L, status): no FMI, no kernel, no
 #: globals. The FMU's own files (model*.c: the model over the kernel; fmi_native*.c: the FMI entry
 #: points and their registries; win_compat.c) need the generated native_config.h and are built by
-#: build_native.py (tests/test_native_fmu*.py).
+#: build_native.py (tests/test_native_fmu*.py); the units here need only its parameter_ranges.h.
 UNIT_SOURCES = tuple(
     p for p in sorted(NATIVE_DIR.glob("*.c")) if not p.name.startswith(("model", "fmi_native", "win_compat"))
 )
@@ -125,6 +125,28 @@ _SIGNATURES = {
 }
 
 
+def _build_script():
+    """The project's build_native module (beside fmu_src/, not a package)."""
+    import sys
+
+    if str(ROOT) not in sys.path:
+        sys.path.insert(0, str(ROOT))
+    import build_native
+
+    return build_native
+
+
+@functools.cache
+def generated_include() -> str:
+    """The -I flag of a folder with the units' generated header (build_native.ranges_header: the
+    parameter table's range checks), written once per test process."""
+    build_native = _build_script()
+    folder = Path(tempfile.mkdtemp(prefix="native-generated-"))
+    atexit.register(shutil.rmtree, folder, True)
+    (folder / build_native.RANGES_HEADER).write_text(build_native.ranges_header())
+    return f"-I{folder}"
+
+
 @functools.lru_cache(maxsize=1)
 def _build() -> tuple[ctypes.CDLL | None, str, tuple[Path, ...]]:
     """(library, why not, object files): each unit compiled with CFLAGS, two at a time, then linked."""
@@ -133,13 +155,14 @@ def _build() -> tuple[ctypes.CDLL | None, str, tuple[Path, ...]]:
         return None, "no C compiler (gcc or cc) on PATH to build fmu_src/native", ()
     folder = Path(tempfile.mkdtemp(prefix="native-units-"))
     atexit.register(shutil.rmtree, folder, True)
+    include = generated_include()
     sources = UNIT_SOURCES
     objects = tuple(folder / (src.stem + ".o") for src in sources)
     procs = []
     for src, obj in zip(sources, objects, strict=True):
         if len(procs) >= 2:
             procs.pop(0).wait()
-        cmd = [cc, *CFLAGS, "-fPIC", "-c", str(src), "-o", str(obj)]
+        cmd = [cc, *CFLAGS, include, "-fPIC", "-c", str(src), "-o", str(obj)]
         procs.append(subprocess.Popen(cmd, stderr=subprocess.DEVNULL))  # messages: the re-run below
     for p in procs:
         p.wait()
@@ -150,9 +173,8 @@ def _build() -> tuple[ctypes.CDLL | None, str, tuple[Path, ...]]:
     if not all(o.exists() for o in objects) or link.returncode != 0:
         # report the first unit that does not compile, with the compiler's messages
         for src in sources:
-            proc = subprocess.run(
-                [cc, *CFLAGS, "-fPIC", "-c", str(src), "-o", os.devnull], capture_output=True, text=True
-            )
+            cmd = [cc, *CFLAGS, include, "-fPIC", "-c", str(src), "-o", os.devnull]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
             if proc.returncode != 0:
                 raise RuntimeError(f"{cc} {' '.join(CFLAGS)} {src.name} failed:\n{proc.stderr}")
         raise RuntimeError(f"linking {lib.name} failed:\n{link.stderr}")
@@ -394,12 +416,7 @@ def native_fmu(n_chord: int = 40, n_wake: int = 200, platforms: tuple[str, ...] 
     binaries of ``platforms``); skips without gcc."""
     if shutil.which("gcc") is None:
         pytest.skip("no gcc to build the native FMU")
-    import sys
-
-    if str(ROOT) not in sys.path:
-        sys.path.insert(0, str(ROOT))
-    import build_native
-
+    build_native = _build_script()
     folder = Path(tempfile.mkdtemp(prefix="native-fmu-"))
     atexit.register(shutil.rmtree, folder, True)
     return build_native.build_native(

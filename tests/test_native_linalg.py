@@ -43,6 +43,7 @@ from native_lib import (
     eig_decompose,
     eig_real,
     eigvals,
+    generated_include,
     inverse,
     native_objects,
 )
@@ -322,7 +323,10 @@ def _compile_objects(cc: str, folder) -> list:
     for src in UNIT_SOURCES:
         obj = folder / (src.stem + ".o")
         proc = subprocess.run(
-            [cc, *CFLAGS, "-c", str(src), "-o", str(obj)], capture_output=True, text=True, timeout=120
+            [cc, *CFLAGS, generated_include(), "-c", str(src), "-o", str(obj)],
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
         assert proc.returncode == 0, f"{cc} {src.name}:\n{proc.stderr}"
         objects.append(obj)

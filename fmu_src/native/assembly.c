@@ -10,11 +10,11 @@
 #include "assembly.h"
 #include "assembly_internal.h"
 #include "linalg.h"
+#include "parameter_ranges.h" /* generated from the parameter table (build_native.ranges_header) */
 #include "status.h"
 
 #define PI 3.14159265358979323846
 #define DEFAULT_HINGE 0.6       /* airfoil_rom.flap.DEFAULT_HINGE */
-#define U_MAX 1000.0            /* airfoil_rom.aeroelastic.U_MAX */
 #define ZETA_CRITICAL_GAP 1e-6  /* airfoil_rom.parameters.ZETA_CRITICAL_GAP */
 #define MAX_MODES 4000          /* RomParams: n_modes in [0, 4000], 0 the automatic R */
 
@@ -24,7 +24,7 @@ int nat_flap_geometry(int n_chord, double hinge, double *hinge_used, int *first_
                       size_t msg_len)
 {
     double dx = 2.0 / n_chord, j;
-    int rc = nat_check_range(msg, msg_len, "flap_hinge", hinge, 1, -1.0, 1, 1, 1.0, 1);
+    int rc = NAT_CHECK_flap_hinge(msg, msg_len, hinge);
     if (rc != NAT_OK) {
         return rc;
     }
@@ -43,13 +43,13 @@ int nat_flap_geometry(int n_chord, double hinge, double *hinge_used, int *first_
 int nat_section_check(const nat_section *s, char *msg, size_t len)
 {
     int rc;
-    if ((rc = nat_check_range(msg, len, "mu", s->mu, 1, 0.0, 1, 0, 0.0, 0)) ||
-        (rc = nat_check_range(msg, len, "zeta_h", s->zeta_h, 1, 0.0, 0, 1, 1.0, 0)) ||
-        (rc = nat_check_range(msg, len, "zeta_alpha", s->zeta_alpha, 1, 0.0, 0, 1, 1.0, 0)) ||
-        (rc = nat_check_range(msg, len, "a", s->a, 1, -1.0, 1, 1, 1.0, 1)) ||
-        (rc = nat_check_range(msg, len, "x_alpha", s->x_alpha, 1, -1.0, 1, 1, 1.0, 1)) ||
-        (rc = nat_check_range(msg, len, "r_alpha", s->r_alpha, 1, 0.0, 1, 0, 0.0, 0)) ||
-        (rc = nat_check_range(msg, len, "omega_ratio", s->omega_ratio, 1, 0.0, 1, 0, 0.0, 0))) {
+    if ((rc = NAT_CHECK_mu(msg, len, s->mu)) ||
+        (rc = NAT_CHECK_zeta_h(msg, len, s->zeta_h)) ||
+        (rc = NAT_CHECK_zeta_alpha(msg, len, s->zeta_alpha)) ||
+        (rc = NAT_CHECK_a(msg, len, s->a)) ||
+        (rc = NAT_CHECK_x_alpha(msg, len, s->x_alpha)) ||
+        (rc = NAT_CHECK_r_alpha(msg, len, s->r_alpha)) ||
+        (rc = NAT_CHECK_omega_ratio(msg, len, s->omega_ratio))) {
         return rc;
     }
     if (s->r_alpha * s->r_alpha <= s->x_alpha * s->x_alpha) {
@@ -64,9 +64,9 @@ int nat_section_check(const nat_section *s, char *msg, size_t len)
 int nat_flap_check(const nat_flap *f, char *msg, size_t len)
 {
     int rc;
-    if ((rc = nat_check_range(msg, len, "flap_hinge", f->hinge, 1, -1.0, 1, 1, 1.0, 1)) ||
-        (rc = nat_check_range(msg, len, "flap_omega", f->omega, 1, 0.0, 1, 1, 1e4, 0)) ||
-        (rc = nat_check_range(msg, len, "flap_zeta", f->zeta, 1, 0.0, 0, 1, 10.0, 0))) {
+    if ((rc = NAT_CHECK_flap_hinge(msg, len, f->hinge)) ||
+        (rc = NAT_CHECK_flap_omega(msg, len, f->omega)) ||
+        (rc = NAT_CHECK_flap_zeta(msg, len, f->zeta))) {
         return rc;
     }
     if (fabs(f->zeta - 1.0) < ZETA_CRITICAL_GAP) {
@@ -108,7 +108,7 @@ int nat_config_check(const nat_basis *b, const nat_config *c, char *msg, size_t 
         return nat_fail(msg, msg_len, NAT_EINVAL, "gust_convected must be a Boolean, got %d",
                         c->gust_convected);
     }
-    if ((rc = nat_check_range(msg, msg_len, "U", c->U, 1, 0.0, 1, 1, U_MAX, 0)) != NAT_OK ||
+    if ((rc = NAT_CHECK_U(msg, msg_len, c->U)) != NAT_OK ||
         (rc = nat_basis_check_modes(b, c->rom.n_modes, msg, msg_len)) != NAT_OK) {
         return rc;
     }
