@@ -54,7 +54,7 @@ test-slow: $(STAMP)
 	$(BIN)/python -m pytest -n $(TEST_WORKERS) -m slow
 
 lint: $(STAMP)
-	$(BIN)/ruff check fmu_src tests benchmarks scenarios tools build_fmu.py build_native.py setup.py
+	$(BIN)/ruff check fmu_src tests benchmarks scenarios tools build_fmu.py build_native.py build_facts.py setup.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py

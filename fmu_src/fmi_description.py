@@ -3,7 +3,7 @@
 pythonfmu writes no unit, displayUnit, min or max, no UnitDefinitions and only ``Outputs`` in
 ModelStructure. This module adds them: variables with unit, display unit and min/max
 (:func:`variable_classes`), UnitDefinitions and a complete ModelStructure (:func:`finish`).
-(pythonfmu's GUID is random at every build: ``build_fmu.stable_guid`` replaces it by a digest
+(pythonfmu's GUID is random at every build: ``build_facts.stable_guid`` replaces it by a digest
 of the final model description.)
 
 Loaded by ``fmi_layer`` (never by its plain name) with pythonfmu's variable classes passed in,
@@ -98,7 +98,7 @@ def _structure(root: Element, index: dict, outputs: dict, initial: dict) -> None
 
 def finish(root: Element, variables: dict, units: set, outputs: dict, initial: dict) -> Element:
     """Add UnitDefinitions (of the ``units`` used) and replace ModelStructure (the GUID is set by
-    ``build_fmu.stable_guid`` on the final model description).
+    ``build_facts.stable_guid`` on the final model description).
 
     ``variables`` maps each name to its 1-based index in ModelVariables; ``outputs`` and
     ``initial`` map the name of each output / initial unknown to the names of the variables it
