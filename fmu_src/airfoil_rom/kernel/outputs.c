@@ -8,6 +8,9 @@
  * ak_get_state in its order (so they equal its rows bit for bit); the order of the operations of
  * the coefficients is that of the library's former Python map (AeroelasticSystem.load_coefficients),
  * so that the values did not change when it moved here.
+ *
+ * A unit on top of the kernel's layers (kernel_internal.h), as snapshot.c: it calls etdrk4.c
+ * (ak_re_dot), region.c (ak_creg) and state.c (ak_get_inputs, ak_loads), and nothing calls it.
  */
 #include "kernel_internal.h"
 
