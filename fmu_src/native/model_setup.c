@@ -423,21 +423,17 @@ nat_run *nat_run_at(nat_model *m, const nat_run *old, const double *v, double U,
     return r;
 }
 
-/* CoSimSession.output_values (load_coefficients; the hinge moment coefficient) */
+/* CoSimSession.output_values: the kernel's output map (ak_outputs, kernel/outputs.c), the one both
+ * FMUs use, into the variables' slots */
 void nat_run_outputs(const nat_run *r, double *out)
 {
+    static const int slot[AK_N_OUTPUTS] = {NV_h,    NV_alpha, NV_hdot, NV_alphadot, NV_lift,
+                                           NV_moment, NV_Qh,  NV_Qa,   NV_beta,     NV_hinge_moment};
     const nat_system *s = &r->sys;
-    double lmh[3], U = r->U, U2 = U * U, inv = s->inv_inertia;
-    ak_get_state(r->k, r->y, NULL);
-    ak_loads(r->k, lmh);
-    out[NV_h] = r->y[s->i_h];
-    out[NV_alpha] = r->y[s->i_alpha];
-    out[NV_hdot] = r->y[s->i_hdot];
-    out[NV_alphadot] = r->y[s->i_alphadot];
-    out[NV_lift] = lmh[0] / U2;
-    out[NV_moment] = lmh[1] / (2.0 * U2);
-    out[NV_Qh] = -inv * lmh[0];
-    out[NV_Qa] = inv * lmh[1];
-    out[NV_beta] = r->flap ? r->y[s->i_beta] : 0.0;
-    out[NV_hinge_moment] = lmh[2] / (2.0 * U * U);
+    ak_output_map map = {s->i_h, s->i_alpha, s->i_hdot, s->i_alphadot, r->flap ? s->i_beta : -1, r->U,
+                         s->inv_inertia};
+    double v[AK_N_OUTPUTS];
+    ak_outputs(r->k, &map, r->u0, v); /* u0: n_inputs doubles of work space */
+    for (int i = 0; i < AK_N_OUTPUTS; ++i)
+        out[slot[i]] = v[i];
 }

@@ -89,8 +89,8 @@ struct ak_kernel {
     ak_window win;
 };
 
-/* The units in layers, each calling only those above it in this list (create.c and snapshot.c,
- * the entries on top, call any):
+/* The units in layers, each calling only those above it in this list (create.c, snapshot.c and
+ * outputs.c, the entries on top, call any):
  * etdrk4.c (pure) <- region.c <- gustline.c <- gustrate.c <- state.c <- advance.c <- create.c */
 
 /* etdrk4.c */
