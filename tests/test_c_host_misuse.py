@@ -120,18 +120,27 @@ def airfoil_misuse(a: Fmu) -> dict:
             "not a serialised AeroelasticAirfoil FMU state",
         ),
         # calls out of FMI 2.0's sequence
-        "terminate-twice": Misuse([*init, f"terminate {s}", f"@t2 terminate {s}"], ["t2"],
-                                  "fmi2Terminate called in the terminated phase"),
-        "enter-twice": Misuse([f"setup {s} 0", f"enter {s}", f"@e2 enter {s}"], ["e2"],
-                              "EnterInitializationMode called in the initialization phase"),
-        "setup-after-initialization": Misuse([*init, f"@s2 setup {s} 5"], ["s2"],
-                                             "fmi2SetupExperiment called in the step phase"),
-        "nan-communication-point": Misuse([*init, f"@step step {s} nan {dt}"], ["step"],
-                                          "communication point must be finite"),
+        "terminate-twice": Misuse(
+            [*init, f"terminate {s}", f"@t2 terminate {s}"],
+            ["t2"],
+            "fmi2Terminate called in the terminated phase",
+        ),
+        "enter-twice": Misuse(
+            [f"setup {s} 0", f"enter {s}", f"@e2 enter {s}"],
+            ["e2"],
+            "EnterInitializationMode called in the initialization phase",
+        ),
+        "setup-after-initialization": Misuse(
+            [*init, f"@s2 setup {s} 5"], ["s2"], "fmi2SetupExperiment called in the step phase"
+        ),
+        "nan-communication-point": Misuse(
+            [*init, f"@step step {s} nan {dt}"], ["step"], "communication point must be finite"
+        ),
         "huge-step": Misuse([*init, f"@step step {s} 0 1e9"], ["step"], "at most 100000"),
         "cancel-step": Misuse([*init, f"@c cancel {s}"], ["c"], "no step to cancel"),
-        "unknown-log-category": Misuse([*init, f"@d debug {s} 1 logEvents"], ["d"],
-                                       "is not a log category of this FMU"),
+        "unknown-log-category": Misuse(
+            [*init, f"@d debug {s} 1 logEvents"], ["d"], "is not a log category of this FMU"
+        ),
         # NULL arguments and wrong sizes, after a step (the served-from-memory path)
         "getReal-null-value-after-a-step": Misuse(
             [*init, f"step {s} 0 {dt}", f"@g getr_nullvalue {s} {alpha}"], ["g"], "the array value is NULL"
@@ -142,10 +151,12 @@ def airfoil_misuse(a: Fmu) -> dict:
         "freeFMUstate-null": Misuse([*init, f"@f freestate_null {s}"], ["f"], "argument FMUstate is NULL"),
         "setFMUstate-null": Misuse([*init, f"@f setstate_null {s}"], ["f"], NOT_A_STATE),
         "setFMUstate-made-up": Misuse([*init, f"@f setstate_junk {s}"], ["f"], NOT_A_STATE),
-        "serializedSize-null": Misuse([*init, f"getstate {s} {s}", f"@z size_null {s} {s}"], ["z"],
-                                      "the argument size is NULL"),
-        "serialize-too-small": Misuse([*init, f"getstate {s} {s}", f"@z serialize_short {s} {s}"], ["z"],
-                                      "smaller than the state"),
+        "serializedSize-null": Misuse(
+            [*init, f"getstate {s} {s}", f"@z size_null {s} {s}"], ["z"], "the argument size is NULL"
+        ),
+        "serialize-too-small": Misuse(
+            [*init, f"getstate {s} {s}", f"@z serialize_short {s} {s}"], ["z"], "smaller than the state"
+        ),
         "deSerialize-huge-sizes": Misuse(
             [*init, *(f"@d{k} deser_size {s} {n}" for k, n in enumerate((2**31, 2**40, 2**63, 2**64 - 1)))],
             [f"d{k}" for k in range(4)],

@@ -327,6 +327,7 @@ def race_reader(directory, barrier, queue, done):
     queue.put(("reader", ok, missing, warnings))
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 def test_concurrent_builds_of_one_entry_do_not_corrupt_it(tmp_path, monkeypatch):
     """Two processes build and publish one entry at once (a barrier starts them together) while
     a third reads it in a loop: no reader ever sees a partial file, the entry is complete."""
@@ -382,6 +383,7 @@ def child_fmu_lattice(fmu_path, n_modes):
     print("RESULT" + json.dumps({"origin": origin, "digest": digest(out)}))
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 @needs_fmu
 def test_fmu_rebuilds_a_corrupt_or_forged_cache_entry_and_gives_the_same_run(
     fmu_path, tmp_path, fault_reference

@@ -7,6 +7,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 
 def cli(*args, cache):
     env = dict(os.environ, AIRFOIL_ROM_CACHE=str(cache))
@@ -17,6 +19,7 @@ def cli(*args, cache):
     return p
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 def test_cache_lists_the_entries_with_their_lattices_and_sizes_and_clears_them(tmp_path):
     """Two lattices built through the CLI: --list names each (n_chord, n_wake, w) with the bytes on
     disk (the files' sizes, counted here); an entry takes 4 n_wake^2 float64 (log_map, Lam, Psi,

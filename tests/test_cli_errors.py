@@ -256,7 +256,6 @@ def test_every_option_has_help_with_its_default_and_every_command_a_description(
         "continuation",
         "sweep",
         "cache",
-        "sweep",
     }
     top = parser.format_help()
     for name in sub.choices:

@@ -168,6 +168,7 @@ def test_sharp_edged_gust_after_the_transit_equals_the_rom_and_follows_kussner(f
     assert res.loads()["cl"][-1] / (2 * np.pi) == pytest.approx(psi[-1], abs=MARGIN * 0.0015)
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 def test_sharp_edged_gust_impulse_over_the_transit_equals_the_rom(frozen):
     """The lift's integral over the transit [0, 2.5], the impulse the front imparts, from the samples
     as they are (the rates of the ramps are in them): it equals the frequency-domain ROM's (front

@@ -103,6 +103,7 @@ def test_bit_identical_across_instances(fmu_dir, md):
     assert np.array_equal(np.array(ya), yc)
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 @needs_fmu
 def test_state_save_restore_after_ten_thousand_steps(fmu_dir, md, fmu_path, tmp_path):
     inst = Instance(fmu_dir, md, name="long")

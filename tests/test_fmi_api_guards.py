@@ -113,8 +113,14 @@ def null_pointers(ctx):
 
 @GUARDS.case(
     "freeFMUstate sets the pointer to NULL, a second free and a freed state are refused",
-    lambda r: r["first"] == OK and r["nulled"] and r["null_again"] == OK and set(r["statuses"]) == {ERROR}
-    and "is not an FMU state of this FMU" in r["log"] and r["then_runs"],
+    lambda r: (
+        r["first"] == OK
+        and r["nulled"]
+        and r["null_again"] == OK
+        and set(r["statuses"]) == {ERROR}
+        and "is not an FMU state of this FMU" in r["log"]
+        and r["then_runs"]
+    ),
 )
 def free_twice(ctx):
     inst, c = _started(ctx)
@@ -147,8 +153,16 @@ def made_up_states(ctx):
 
 @GUARDS.case(
     "serializeFMUstate into a buffer smaller, equal and larger than the state",
-    lambda r: r["small"] == ERROR and r["untouched"] and r["exact"] == OK and r["large"] == OK
-    and r["tail_untouched"] and r["same_bytes"] and "smaller than the state" in r["log"] and r["then_runs"],
+    lambda r: (
+        r["small"] == ERROR
+        and r["untouched"]
+        and r["exact"] == OK
+        and r["large"] == OK
+        and r["tail_untouched"]
+        and r["same_bytes"]
+        and "smaller than the state" in r["log"]
+        and r["then_runs"]
+    ),
 )
 def serialize_sizes(ctx):
     inst, c = _started(ctx)
@@ -246,8 +260,13 @@ def made_up_instances(ctx):
 
 @GUARDS.case(
     "a huge communication step is refused at once, a long one is taken",
-    lambda r: r["huge"] == [ERROR, ERROR] and r["seconds"] < 5.0 and r["long"] == OK
-    and "at most 100000" in r["log"] and r["then_runs"],
+    lambda r: (
+        r["huge"] == [ERROR, ERROR]
+        and r["seconds"] < 5.0
+        and r["long"] == OK
+        and "at most 100000" in r["log"]
+        and r["then_runs"]
+    ),
 )
 def huge_step(ctx):
     inst, c = _started(ctx)
@@ -280,10 +299,18 @@ def unsupported(ctx):
 @GUARDS.case(
     "fmi2SetRealInputDerivatives: NULL arrays, unknown value references, non-inputs, orders other "
     "than 1, a non-finite derivative, after termination",
-    _refused("the array vr is NULL", "the array order is NULL", "the array value is NULL",
-             "no variable has value reference 99999", "lift is not an input", "mu is not an input",
-             "order 2 of gust is not valid", "order 0 of force_ext is not valid",
-             "the derivative of gust must be finite", "called in the terminated phase"),
+    _refused(
+        "the array vr is NULL",
+        "the array order is NULL",
+        "the array value is NULL",
+        "no variable has value reference 99999",
+        "lift is not an input",
+        "mu is not an input",
+        "order 2 of gust is not valid",
+        "order 0 of force_ext is not valid",
+        "the derivative of gust must be finite",
+        "called in the terminated phase",
+    ),
 )
 def input_derivative_guards(ctx):
     inst, c = _started(ctx)
@@ -313,9 +340,12 @@ def input_derivative_guards(ctx):
 
 @GUARDS.case(
     "status queries: the kinds this FMU has, and fmi2Discard for the others",
-    lambda r: r["kinds"] == [OK, OK, DISCARD, DISCARD, DISCARD] and abs(r["last"] - r["t"]) < 1e-12
-    and r["terminated"] == 0
-    and r["then_runs"],
+    lambda r: (
+        r["kinds"] == [OK, OK, DISCARD, DISCARD, DISCARD]
+        and abs(r["last"] - r["t"]) < 1e-12
+        and r["terminated"] == 0
+        and r["then_runs"]
+    ),
 )
 def status_kinds(ctx):
     inst, c = _started(ctx, 3)

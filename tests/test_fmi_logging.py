@@ -106,8 +106,14 @@ def test_the_library_log_records_go_to_the_fmus_log_not_to_stderr(fmu_path, tmp_
     cache = tmp_path / "cache 100%"
     cache.mkdir()
     env = dict(os.environ, AIRFOIL_ROM_CACHE=str(cache))
-    proc = subprocess.run([sys.executable, "-c", CACHE, str(fmu_path), str(cache), str(ROOT / "tests")],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT, env=env)
+    proc = subprocess.run(
+        [sys.executable, "-c", CACHE, str(fmu_path), str(cache), str(ROOT / "tests")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     messages = json.loads(next(x for x in proc.stdout.splitlines() if x.startswith("RESULT"))[6:])
     warnings = [m for s, m in messages if s == FMI_WARNING]

@@ -30,8 +30,13 @@ def _errors_say(r, *parts) -> bool:
     return all(p in r["log"] for p in parts)
 
 
-@_case("doStep before setupExperiment", lambda r: r["status"] == FMI_ERROR
-       and _errors_say(r, "fmi2DoStep called in the instantiated phase", "after fmi2ExitInitializationMode"))
+@_case(
+    "doStep before setupExperiment",
+    lambda r: (
+        r["status"] == FMI_ERROR
+        and _errors_say(r, "fmi2DoStep called in the instantiated phase", "after fmi2ExitInitializationMode")
+    ),
+)
 def before_setup(ctx):
     inst = ctx.fresh(setup=False)
     status = inst.raw("fmi2DoStep", 0.0, DT, 1)
@@ -39,8 +44,14 @@ def before_setup(ctx):
     return {"status": status, "log": inst.errors()}
 
 
-@_case("doStep in initialization mode", lambda r: r["status"] == FMI_ERROR and r["then_runs"]
-       and _errors_say(r, "fmi2DoStep called in the initialization phase"))
+@_case(
+    "doStep in initialization mode",
+    lambda r: (
+        r["status"] == FMI_ERROR
+        and r["then_runs"]
+        and _errors_say(r, "fmi2DoStep called in the initialization phase")
+    ),
+)
 def in_initialization(ctx):
     inst = ctx.fresh(initialize=False)
     status = inst.raw("fmi2DoStep", 0.0, DT, 1)
@@ -48,16 +59,28 @@ def in_initialization(ctx):
     return {"status": status, "log": inst.errors(), "then_runs": ctx.same_as_reference(inst)}
 
 
-@_case("exitInitializationMode twice", lambda r: r["status"] == FMI_ERROR and r["then_runs"]
-       and _errors_say(r, "fmi2ExitInitializationMode called in the step phase"))
+@_case(
+    "exitInitializationMode twice",
+    lambda r: (
+        r["status"] == FMI_ERROR
+        and r["then_runs"]
+        and _errors_say(r, "fmi2ExitInitializationMode called in the step phase")
+    ),
+)
 def exit_twice(ctx):
     inst = ctx.fresh()
     status = inst.raw("fmi2ExitInitializationMode")
     return {"status": status, "log": inst.errors(), "then_runs": ctx.same_as_reference(inst)}
 
 
-@_case("enterInitializationMode twice, then the initialization goes on", lambda r: r["status"] == FMI_ERROR
-       and r["then_runs"] and _errors_say(r, "EnterInitializationMode called in the initialization phase"))
+@_case(
+    "enterInitializationMode twice, then the initialization goes on",
+    lambda r: (
+        r["status"] == FMI_ERROR
+        and r["then_runs"]
+        and _errors_say(r, "EnterInitializationMode called in the initialization phase")
+    ),
+)
 def enter_twice(ctx):
     inst = ctx.fresh(initialize=False)
     status = inst.raw("fmi2EnterInitializationMode")
@@ -65,17 +88,28 @@ def enter_twice(ctx):
     return {"status": status, "log": inst.errors(), "then_runs": ctx.same_as_reference(inst)}
 
 
-@_case("enterInitializationMode after initialization", lambda r: r["status"] == FMI_ERROR and r["then_runs"]
-       and _errors_say(r, "fmi2EnterInitializationMode called in the step phase"))
+@_case(
+    "enterInitializationMode after initialization",
+    lambda r: (
+        r["status"] == FMI_ERROR
+        and r["then_runs"]
+        and _errors_say(r, "fmi2EnterInitializationMode called in the step phase")
+    ),
+)
 def enter_after_init(ctx):
     inst = ctx.fresh()
     status = inst.raw("fmi2EnterInitializationMode")
     return {"status": status, "log": inst.errors(), "then_runs": ctx.same_as_reference(inst)}
 
 
-@_case("setupExperiment after enterInitializationMode and after initialization",
-       lambda r: r["statuses"] == [FMI_ERROR, FMI_ERROR] and r["then_runs"]
-       and _errors_say(r, "fmi2SetupExperiment called in the step phase"))
+@_case(
+    "setupExperiment after enterInitializationMode and after initialization",
+    lambda r: (
+        r["statuses"] == [FMI_ERROR, FMI_ERROR]
+        and r["then_runs"]
+        and _errors_say(r, "fmi2SetupExperiment called in the step phase")
+    ),
+)
 def setup_late(ctx):
     inst = ctx.fresh(initialize=False)
     statuses = [inst.raw("fmi2SetupExperiment", 0, 0.0, 5.0, 0, 0.0)]
@@ -84,8 +118,10 @@ def setup_late(ctx):
     return {"statuses": statuses, "log": inst.errors(), "then_runs": ctx.same_as_reference(inst)}
 
 
-@_case("setupExperiment with a NaN start time", lambda r: r["status"] == FMI_ERROR
-       and _errors_say(r, "start time must be finite"))
+@_case(
+    "setupExperiment with a NaN start time",
+    lambda r: r["status"] == FMI_ERROR and _errors_say(r, "start time must be finite"),
+)
 def nan_start_time(ctx):
     inst = ctx.fresh(setup=False)
     status = inst.raw("fmi2SetupExperiment", 0, 0.0, math.nan, 0, 0.0)
@@ -93,8 +129,14 @@ def nan_start_time(ctx):
     return {"status": status, "log": inst.errors()}
 
 
-@_case("doStep with a bad step size or communication point", lambda r: r["statuses"] == [FMI_ERROR] * 8
-       and r["then_runs"] and _errors_say(r, "must be positive and finite", "point must be finite"))
+@_case(
+    "doStep with a bad step size or communication point",
+    lambda r: (
+        r["statuses"] == [FMI_ERROR] * 8
+        and r["then_runs"]
+        and _errors_say(r, "must be positive and finite", "point must be finite")
+    ),
+)
 def bad_steps(ctx):
     inst = ctx.fresh()
     inst.run(DT, 10)
@@ -113,8 +155,10 @@ def tiny_step(ctx):
     return {"status": status, "finite": bool(np.all(np.isfinite(out)))}
 
 
-@_case("doStep at a wrong communication point", lambda r: r["status"] == FMI_WARNING and r["equal"]
-       and "continuing from the FMU's state" in r["warning"])
+@_case(
+    "doStep at a wrong communication point",
+    lambda r: r["status"] == FMI_WARNING and r["equal"] and "continuing from the FMU's state" in r["warning"],
+)
 def wrong_communication_point(ctx):
     inst = ctx.fresh()
     status = inst.raw("fmi2DoStep", 123.0, DT, 1)
@@ -126,9 +170,16 @@ def wrong_communication_point(ctx):
 
 
 # n_chord, n_modes read back 40, 0 (n_modes = 0: the automatic R; the R used is logged)
-@_case("fixed parameters set after initialization", lambda r: set(r["statuses"].values()) == {FMI_ERROR}
-       and r["same_value"] == FMI_OK and r["ints"] == [40, 0] and r["then_runs"]
-       and _errors_say(r, "n_chord is a fixed parameter and cannot be changed after initialization"))
+@_case(
+    "fixed parameters set after initialization",
+    lambda r: (
+        set(r["statuses"].values()) == {FMI_ERROR}
+        and r["same_value"] == FMI_OK
+        and r["ints"] == [40, 0]
+        and r["then_runs"]
+        and _errors_say(r, "n_chord is a fixed parameter and cannot be changed after initialization")
+    ),
+)
 def fixed_after_init(ctx):
     inst = ctx.fresh()
     inst.run(DT, 10)
@@ -137,27 +188,49 @@ def fixed_after_init(ctx):
     statuses["static_correction"] = status_of(lambda: inst.set(static_correction=False))
     same = status_of(lambda: inst.set(mu=100.0, n_chord=40, static_correction=True))
     ints = inst.fmu.getInteger(inst.vr("n_chord", "n_modes"))
-    return {"statuses": statuses, "same_value": same, "ints": ints, "log": inst.errors(),
-            "then_runs": ctx.same_as_reference(inst, 10)}
+    return {
+        "statuses": statuses,
+        "same_value": same,
+        "ints": ints,
+        "log": inst.errors(),
+        "then_runs": ctx.same_as_reference(inst, 10),
+    }
 
 
-@_case("terminate twice, then step, set and exit", lambda r: r["terminate"] == [FMI_OK, FMI_ERROR]
-       and r["others"] == [FMI_ERROR] * 3 and r["kept"]
-       and _errors_say(r, "fmi2Terminate called in the terminated phase", "DoStep called in the terminated"))
+@_case(
+    "terminate twice, then step, set and exit",
+    lambda r: (
+        r["terminate"] == [FMI_OK, FMI_ERROR]
+        and r["others"] == [FMI_ERROR] * 3
+        and r["kept"]
+        and _errors_say(r, "fmi2Terminate called in the terminated phase", "DoStep called in the terminated")
+    ),
+)
 def terminate_twice(ctx):
     inst = ctx.fresh()
     last = inst.run(DT, 10)[-1]
     terminate = [inst.raw("fmi2Terminate"), inst.raw("fmi2Terminate")]
-    others = [inst.raw("fmi2DoStep", inst.t, DT, 1), status_of(lambda: inst.set(U=2.0)),
-              inst.raw("fmi2ExitInitializationMode")]
+    others = [
+        inst.raw("fmi2DoStep", inst.t, DT, 1),
+        status_of(lambda: inst.set(U=2.0)),
+        inst.raw("fmi2ExitInitializationMode"),
+    ]
     kept = bool(np.array_equal(inst.get(*OUTPUTS), last))
     inst.fmu.freeInstance()
     return {"terminate": terminate, "others": others, "kept": kept, "log": inst.errors()}
 
 
-@_case("the calls after a discarded step", lambda r: r["discard"] == FMI_DISCARD and r["terminated"]
-       and r["get"] == FMI_OK and r["refused"] == [FMI_ERROR, FMI_ERROR] and r["terminate"] == FMI_OK
-       and _errors_say(r, "fmi2DoStep called in the failed phase", "fmi2SetReal called in the failed phase"))
+@_case(
+    "the calls after a discarded step",
+    lambda r: (
+        r["discard"] == FMI_DISCARD
+        and r["terminated"]
+        and r["get"] == FMI_OK
+        and r["refused"] == [FMI_ERROR, FMI_ERROR]
+        and r["terminate"] == FMI_OK
+        and _errors_say(r, "fmi2DoStep called in the failed phase", "fmi2SetReal called in the failed phase")
+    ),
+)
 def after_discard(ctx):
     inst = ctx.fresh(start_values={"alpha_s": 0.0, "eta_k": 0.0, "U": 10.0})
     discard = status_of(lambda: inst.run(0.5, 400))
@@ -167,12 +240,21 @@ def after_discard(ctx):
     refused = [inst.raw("fmi2DoStep", inst.t, 0.5, 1), status_of(lambda: inst.set(moment_ext=0.1))]
     terminate = inst.raw("fmi2Terminate")
     inst.fmu.freeInstance()
-    return {"discard": discard, "terminated": terminated, "last": last, "get": get, "refused": refused,
-            "terminate": terminate, "log": inst.errors()}
+    return {
+        "discard": discard,
+        "terminated": terminated,
+        "last": last,
+        "get": get,
+        "refused": refused,
+        "terminate": terminate,
+        "log": inst.errors(),
+    }
 
 
-@_case("reset after a discarded step", lambda r: r["discard"] == FMI_DISCARD and r["status"] == FMI_OK
-       and r["then_runs"])
+@_case(
+    "reset after a discarded step",
+    lambda r: r["discard"] == FMI_DISCARD and r["status"] == FMI_OK and r["then_runs"],
+)
 def reset_after_discard(ctx):
     inst = ctx.fresh(start_values={"alpha_s": 0.0, "eta_k": 0.0, "U": 10.0})
     discard = status_of(lambda: inst.run(0.5, 400))
@@ -183,9 +265,13 @@ def reset_after_discard(ctx):
     return {"discard": discard, "status": status, "then_runs": ctx.same_as_reference(inst)}
 
 
-@_case("get before initialization mode, and set of a tunable parameter after terminate",
-       lambda r: r["statuses"] == [FMI_ERROR, FMI_ERROR]
-       and _errors_say(r, "GetReal called in the instantiated phase", "SetReal called in the terminated"))
+@_case(
+    "get before initialization mode, and set of a tunable parameter after terminate",
+    lambda r: (
+        r["statuses"] == [FMI_ERROR, FMI_ERROR]
+        and _errors_say(r, "GetReal called in the instantiated phase", "SetReal called in the terminated")
+    ),
+)
 def get_too_early_set_too_late(ctx):
     inst = ctx.fresh(setup=False)
     statuses = [status_of(lambda: inst.get("alpha"))]
@@ -198,8 +284,14 @@ def get_too_early_set_too_late(ctx):
     return {"statuses": statuses, "log": inst.errors()}
 
 
-@_case("setDebugLogging with a category the FMU does not declare", lambda r: r["status"] == FMI_ERROR
-       and r["then_runs"] and _errors_say(r, "'logEvents' is not a log category of this FMU", "logInfo"))
+@_case(
+    "setDebugLogging with a category the FMU does not declare",
+    lambda r: (
+        r["status"] == FMI_ERROR
+        and r["then_runs"]
+        and _errors_say(r, "'logEvents' is not a log category of this FMU", "logInfo")
+    ),
+)
 def unknown_category(ctx):
     inst = ctx.fresh()
     categories = (ctypes.c_char_p * 2)(b"logAll", b"logEvents")
@@ -207,9 +299,17 @@ def unknown_category(ctx):
     return {"status": status, "log": inst.errors(), "then_runs": ctx.same_as_reference(inst)}
 
 
-@_case("setFMUstate from an instance with another lattice", lambda r: r["running"] == FMI_ERROR
-       and r["fresh"] == FMI_OK and r["n_chord"] == 20 and r["equal"] and r["equal_serialized"]
-       and _errors_say(r, "differs from this instance's fixed parameter"))
+@_case(
+    "setFMUstate from an instance with another lattice",
+    lambda r: (
+        r["running"] == FMI_ERROR
+        and r["fresh"] == FMI_OK
+        and r["n_chord"] == 20
+        and r["equal"]
+        and r["equal_serialized"]
+        and _errors_say(r, "differs from this instance's fixed parameter")
+    ),
+)
 def foreign_lattice_state(ctx):
     src = ctx.fresh(name="src", start_values={"n_chord": 20, "n_wake": 100, "n_modes": 12})
     src.run(DT, 100)
@@ -232,8 +332,14 @@ def foreign_lattice_state(ctx):
     equal_ser = bool(np.array_equal(other.run(DT, 50), cont))
     for inst in (src, fresh, other):
         inst.close()
-    return {"running": running, "fresh": status, "n_chord": n_chord, "equal": equal,
-            "equal_serialized": equal_ser, "log": log}
+    return {
+        "running": running,
+        "fresh": status,
+        "n_chord": n_chord,
+        "equal": equal,
+        "equal_serialized": equal_ser,
+        "log": log,
+    }
 
 
 @_case("setFMUstate with a state of a freed instance", lambda r: r["status"] == FMI_OK and r["then_runs"])
@@ -247,8 +353,10 @@ def state_of_freed_instance(ctx):
     return {"status": status, "then_runs": ctx.same_as_reference(dst, 10)}
 
 
-@_case("a state from initialization mode restored after a run", lambda r: r["status"] == FMI_OK
-       and r["exit"] == FMI_OK and r["then_runs"])
+@_case(
+    "a state from initialization mode restored after a run",
+    lambda r: r["status"] == FMI_OK and r["exit"] == FMI_OK and r["then_runs"],
+)
 def pre_init_state_after_a_run(ctx):
     inst = ctx.fresh(initialize=False)
     state = inst.fmu.getFMUstate()  # in initialization mode, no model yet
@@ -276,9 +384,20 @@ def null_instance(ctx):
     return {"statuses": statuses}
 
 
-@_case("wrong variable access", lambda r: set(r["statuses"].values()) == {FMI_ERROR} and r["then_runs"]
-       and _errors_say(r, "alpha is an output and cannot be set", "no variable has value reference 9999",
-                       "reserved by the FMU", "U_L is a calculated parameter and cannot be set"))
+@_case(
+    "wrong variable access",
+    lambda r: (
+        set(r["statuses"].values()) == {FMI_ERROR}
+        and r["then_runs"]
+        and _errors_say(
+            r,
+            "alpha is an output and cannot be set",
+            "no variable has value reference 9999",
+            "reserved by the FMU",
+            "U_L is a calculated parameter and cannot be set",
+        )
+    ),
+)
 def wrong_variables(ctx):
     inst = ctx.fresh()
     statuses = {

@@ -181,12 +181,27 @@ _DELETE = object()
 
 for source in SOURCES:
     _add(f"control: the real blob ({source})", source, lambda b: b, lambda r: accepted(r) and r["same"])
-    _add(f"control: re-encoded by the test's codec ({source})", source, _forge(lambda h, p: None),
-         lambda r: accepted(r) and r["same"])
-_add("control: a state with the tunable U changed, into a run that kept it", "tuned", lambda b: b,
-     lambda r: accepted(r) and r["same"], target="default")
-_add("control: a state with another fixed parameter, into an instance before initialization", "mu50",
-     lambda b: b, lambda r: accepted(r) and r["same"], running=False, target="default")
+    _add(
+        f"control: re-encoded by the test's codec ({source})",
+        source,
+        _forge(lambda h, p: None),
+        lambda r: accepted(r) and r["same"],
+    )
+_add(
+    "control: a state with the tunable U changed, into a run that kept it",
+    "tuned",
+    lambda b: b,
+    lambda r: accepted(r) and r["same"],
+    target="default",
+)
+_add(
+    "control: a state with another fixed parameter, into an instance before initialization",
+    "mu50",
+    lambda b: b,
+    lambda r: accepted(r) and r["same"],
+    running=False,
+    target="default",
+)
 _add("a state with another fixed parameter, into a running instance", "mu50", lambda b: b, target="default")
 
 
@@ -208,24 +223,36 @@ for n in (0, 1, 10, len(MAGIC), len(MAGIC) + 2, len(MAGIC) + 4, len(MAGIC) + 40,
 for k in (1, 32, 33, 100):
     _add(f"damaged: the last {k} bytes cut", "default", lambda b, k=k: b[:-k])
 for k in range(36):
-    _add(f"damaged: bit {k % 8} of byte {k}/36 of the length flipped", "default",
-         lambda b, k=k: (lambda i: b[:i] + bytes([b[i] ^ (1 << (k % 8))]) + b[i + 1 :])(k * len(b) // 36))
+    _add(
+        f"damaged: bit {k % 8} of byte {k}/36 of the length flipped",
+        "default",
+        lambda b, k=k: (lambda i: b[:i] + bytes([b[i] ^ (1 << (k % 8))]) + b[i + 1 :])(k * len(b) // 36),
+    )
 for k in range(10):
-    _add(f"damaged: 16 random bytes written at {k}/10 of the length", "default",
-         lambda b, k=k: (lambda i, r: b[:i] + r + b[i + 16 :])(k * len(b) // 10, _rng.randbytes(16)))
+    _add(
+        f"damaged: 16 random bytes written at {k}/10 of the length",
+        "default",
+        lambda b, k=k: (lambda i, r: b[:i] + r + b[i + 16 :])(k * len(b) // 10, _rng.randbytes(16)),
+    )
 for n in (0, 1, 31, 32, 33, 64, 1000, 4096, 65536, 10**6):
     _add(f"damaged: {n} random bytes", "default", lambda b, n=n: random.Random(n).randbytes(n))
 for n in (4, 32, 1000, 65536):
-    _add(f"damaged: the magic, then {n} random bytes", "default",
-         lambda b, n=n: MAGIC + random.Random(n).randbytes(n))
+    _add(
+        f"damaged: the magic, then {n} random bytes",
+        "default",
+        lambda b, n=n: MAGIC + random.Random(n).randbytes(n),
+    )
 for n in (1, 100):
     _add(f"damaged: {n} bytes appended", "default", lambda b, n=n: b + b"\x00" * n)
 _add("damaged: pythonfmu's default JSON state", "default", lambda b: json.dumps({"mu": 1.0}).encode())
 _add("damaged: the blob twice", "default", lambda b: b + b)
 for source in ("convected", "flap"):
     for k in range(3):
-        _add(f"damaged: a bit flipped at {k + 1}/4 ({source})", source,
-             lambda b, k=k: (lambda i: b[:i] + bytes([b[i] ^ 4]) + b[i + 1 :])((k + 1) * len(b) // 4))
+        _add(
+            f"damaged: a bit flipped at {k + 1}/4 ({source})",
+            source,
+            lambda b, k=k: (lambda i: b[:i] + bytes([b[i] ^ 4]) + b[i + 1 :])((k + 1) * len(b) // 4),
+        )
 
 # -- forged: valid in form, the trailer recomputed --------------------------------------------
 
@@ -278,13 +305,33 @@ FORGED_HEADER = {
 for path, values in FORGED_HEADER.items():
     for value in values:
         _add(f"forged: {path} = {value!r}", "default", _forge(_set(path, value)))
-for path in ("format", "meta", "session.parameters", "session.integrator", "session.integrator.t",
-             "session.integrator.region", "session.arrays.z", "meta.values.mu", "session.parameters.mu"):
+for path in (
+    "format",
+    "meta",
+    "session.parameters",
+    "session.integrator",
+    "session.integrator.t",
+    "session.integrator.region",
+    "session.arrays.z",
+    "meta.values.mu",
+    "session.parameters.mu",
+):
     _add(f"forged: {path} removed", "default", _forge(_set(path, _DELETE)))
-for name, value in (("mu", 50.0), ("n_chord", 20), ("alpha0", 0.0), ("max_step", 0.5), ("flap", True),
-                    ("gust_convected", True), ("eta_k", 0.0), ("n_modes", 22)):
-    _add(f"forged: the fixed parameter {name} = {value!r} in the values and the session", "default",
-         _forge(_consistent(name, value)))
+for name, value in (
+    ("mu", 50.0),
+    ("n_chord", 20),
+    ("alpha0", 0.0),
+    ("max_step", 0.5),
+    ("flap", True),
+    ("gust_convected", True),
+    ("eta_k", 0.0),
+    ("n_modes", 22),
+):
+    _add(
+        f"forged: the fixed parameter {name} = {value!r} in the values and the session",
+        "default",
+        _forge(_consistent(name, value)),
+    )
 
 
 def _z(change):
@@ -332,11 +379,17 @@ def _long_header(blob):
 
 
 _add("forged: the header length larger than the blob", "default", _long_header)
-_add("forged: a session-less state in the step phase", "default",
-     _forge(lambda h, p: ({**h, "session": None}, b"")))
-_add("control: the phase failed without a divergence: a state the instance can reach, which takes no step",
-     "default", _forge(_set("meta.phase", "failed")),
-     lambda r: r["deser"] == 0 and r["set"] == 0 and not r["ran"])  # a failed instance takes no step
+_add(
+    "forged: a session-less state in the step phase",
+    "default",
+    _forge(lambda h, p: ({**h, "session": None}, b"")),
+)
+_add(
+    "control: the phase failed without a divergence: a state the instance can reach, which takes no step",
+    "default",
+    _forge(_set("meta.phase", "failed")),
+    lambda r: r["deser"] == 0 and r["set"] == 0 and not r["ran"],
+)  # a failed instance takes no step
 
 # the convected gust's delay line (the integrator's gust_line, gust_line_points, gust_knots:
 # docs/kernel.md), and the flap

@@ -140,6 +140,7 @@ print("done")
 """
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 def test_host_process_exits_cleanly(fmu_path):
     """pythonfmu 0.7.0's library writes into freed memory at process exit (its static
     shared_ptr is reset from an ELF destructor after the C++ exit handlers destroyed it);

@@ -21,11 +21,32 @@ from fmu_instance import Instance  # noqa: E402
 
 #: A valid change of each airfoil parameter and input (with the flap on where it acts only then)
 AIRFOIL_CHANGES = {
-    "mu": 110.0, "a": -0.45, "x_alpha": 0.2, "r_alpha": 0.55, "omega_ratio": 0.25, "alpha_s": 0.01,
-    "eta_k": 4.0, "U": 2.0, "n_modes": 22, "static_correction": False, "n_chord": 20, "n_wake": 100,
-    "relaxation": 0.998, "h0": 0.1, "alpha0": 0.06, "hdot0": 0.01, "alphadot0": 0.01, "max_step": 0.05,
-    "speed_ratio": 0.3, "zeta_h": 0.1, "zeta_alpha": 0.1, "flap": True, "gust_convected": True,
-    "force_ext": 0.01, "moment_ext": 0.01, "gust": 0.01,
+    "mu": 110.0,
+    "a": -0.45,
+    "x_alpha": 0.2,
+    "r_alpha": 0.55,
+    "omega_ratio": 0.25,
+    "alpha_s": 0.01,
+    "eta_k": 4.0,
+    "U": 2.0,
+    "n_modes": 22,
+    "static_correction": False,
+    "n_chord": 20,
+    "n_wake": 100,
+    "relaxation": 0.998,
+    "h0": 0.1,
+    "alpha0": 0.06,
+    "hdot0": 0.01,
+    "alphadot0": 0.01,
+    "max_step": 0.05,
+    "speed_ratio": 0.3,
+    "zeta_h": 0.1,
+    "zeta_alpha": 0.1,
+    "flap": True,
+    "gust_convected": True,
+    "force_ext": 0.01,
+    "moment_ext": 0.01,
+    "gust": 0.01,
 }
 FLAP_CHANGES = {"flap_hinge": 0.4, "flap_omega": 10.0, "flap_zeta": 0.5, "flap_cmd": 0.01}
 
@@ -109,8 +130,9 @@ def test_every_output_that_an_input_changes_at_once_lists_it(fmu_dir, md):
 
 
 @needs_fmu
-def test_the_controllers_outputs_list_the_gains_and_measurements_that_change_them(controller_fmu_path,
-                                                                                   tmp_path):
+def test_the_controllers_outputs_list_the_gains_and_measurements_that_change_them(
+    controller_fmu_path, tmp_path
+):
     from fmpy import extract, read_model_description
 
     md = read_model_description(str(controller_fmu_path))

@@ -331,6 +331,7 @@ def test_fmu_state_holds_the_input_derivatives(fmu_dir, md):
     """A state taken while derivatives act (a ramp of force_ext, the convected gust's slope) and one
     of a uniform gust under the first-order hold continue bit for bit after serialize/deserialize;
     a derivative given before initialization is in the state of that phase."""
+
     def run(inst, n):
         out = []
         for _ in range(n):

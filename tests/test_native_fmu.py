@@ -177,6 +177,7 @@ def test_lattice_variables_take_only_the_built_lattice(native_path, native_md, n
     inst.close()
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 def test_another_lattice_is_another_build_and_agrees_with_the_pythonfmu_fmu_there(fmu_dir, md):
     """build_native(n_chord=20, n_wake=100): the lattice's start values in the model description,
     and a run that agrees with the pythonfmu FMU given n_chord = 20, n_wake = 100 within the

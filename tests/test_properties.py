@@ -85,6 +85,7 @@ def test_property_stable_below_the_computed_flutter_speed(section, rom, frac):
     assert above.real.max() > 0
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 @settings(PROPERTY, max_examples=250)
 @given(
     section=sections(),

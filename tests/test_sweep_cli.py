@@ -96,6 +96,7 @@ def test_each_row_equals_the_single_point_simulate_command(reference):
         assert int(row["n_alpha_maxima"]) == single["n_alpha_maxima"]
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 def test_a_flutter_sweep_over_three_sections_equals_the_flutter_command(tmp_path):
     p = sweep(
         "flutter", "--mu", "20,50", "--x-alpha", "0.1,0.25", "--out", "f.csv", "--no-progress", cwd=tmp_path
@@ -171,6 +172,7 @@ def _workers(pid: int, dask: bool) -> list:
     return [k for k in kids if "resource_tracker" not in " ".join(k.cmdline())]
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 @pytest.mark.parametrize(
     "how",
     [pytest.param(("--scheduler", "local", "--workers", "2"), marks=pytest.mark.slow), ("--workers", "2")],
@@ -225,6 +227,7 @@ def test_a_bad_grid_is_refused_in_one_line_before_computing(tmp_path, args, word
     assert not (tmp_path / "bad.csv").exists()
 
 
+@pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run
 def test_a_resumed_sweep_of_another_grid_is_refused(tmp_path):
     assert sweep("flutter", "--mu", "50,100", "--out", "f.csv", "--no-progress", cwd=tmp_path).returncode == 0
     p = sweep("flutter", "--mu", "50,200", "--out", "f.csv", "--no-progress", cwd=tmp_path)
