@@ -46,7 +46,14 @@ from .parameter_table import ALPHA_LIMIT, DEFAULT_STEP, H_LIMIT  # the divergenc
 from .parameters import check_range
 from .piecewise import piecewise_system
 
-__all__ = ["DivergenceError", "IntegratorState", "PiecewiseIntegrator", "DEFAULT_STEP", "ALPHA_LIMIT", "H_LIMIT"]
+__all__ = [
+    "DivergenceError",
+    "IntegratorState",
+    "PiecewiseIntegrator",
+    "DEFAULT_STEP",
+    "ALPHA_LIMIT",
+    "H_LIMIT",
+]
 
 _MAX_EVENTS_PER_STEP = 64
 
@@ -399,9 +406,8 @@ class PiecewiseIntegrator:
         if status == DIVERGED:
             raise self.divergence()
         if status == TOO_MANY_EVENTS:
-            raise RuntimeError(
-                f"more than {_MAX_EVENTS_PER_STEP} switching events in one step at t = {self._kernel.info.t:g}"
-            )
+            t = self._kernel.info.t
+            raise RuntimeError(f"more than {_MAX_EVENTS_PER_STEP} switching events in one step at t = {t:g}")
 
     def divergence(self) -> DivergenceError:
         """The DivergenceError of the kernel's last failure (the state kept at the last good sub-step)."""
@@ -474,7 +480,9 @@ def _array(s, name, shape, dtype=float, required=True):
         return None
     if not isinstance(v, np.ndarray) or v.dtype != np.dtype(dtype) or v.shape != shape:
         got = getattr(v, "dtype", type(v).__name__), getattr(v, "shape", None)
-        raise ValueError(f"integrator state: {name} must be a {np.dtype(dtype)} array of shape {shape}, got {got}")
+        raise ValueError(
+            f"integrator state: {name} must be a {np.dtype(dtype)} array of shape {shape}, got {got}"
+        )
     if not np.all(np.isfinite(v)):
         raise ValueError(f"integrator state: {name} must be finite")
     return v
@@ -484,7 +492,11 @@ def _check_state(s: IntegratorState, system: AeroelasticSystem) -> None:
     pw = piecewise_system(system)
     for name in ("t", "force_ext", "moment_ext", "gust", "flap_cmd"):
         v = getattr(s, name)
-        if not isinstance(v, (float, int, np.floating, np.integer)) or isinstance(v, bool) or not math.isfinite(v):
+        if (
+            not isinstance(v, (float, int, np.floating, np.integer))
+            or isinstance(v, bool)
+            or not math.isfinite(v)
+        ):
             raise ValueError(f"integrator state: {name} must be a finite number, got {v!r}")
     if not isinstance(s.n_events, (int, np.integer)) or isinstance(s.n_events, bool) or s.n_events < 0:
         raise ValueError(f"integrator state: n_events must be a non-negative integer, got {s.n_events!r}")
@@ -504,8 +516,13 @@ def _check_state(s: IntegratorState, system: AeroelasticSystem) -> None:
         raise ValueError(f"integrator state: alpha = {alpha:g}, h = {h:g} outside the divergence bounds")
     tol = 1e-12 + 1e-9 * pw.alpha_s
     b = pw.alpha_s
-    if not pw.single_region and not {1: alpha >= b - tol, 0: abs(alpha) <= b + tol, -1: alpha <= -b + tol}[s.region]:
-        raise ValueError(f"integrator state: region {s.region} does not contain alpha = {alpha:g} (alpha_s = {b:g})")
+    if (
+        not pw.single_region
+        and not {1: alpha >= b - tol, 0: abs(alpha) <= b + tol, -1: alpha <= -b + tol}[s.region]
+    ):
+        raise ValueError(
+            f"integrator state: region {s.region} does not contain alpha = {alpha:g} (alpha_s = {b:g})"
+        )
     _array(s, "input_rates", (CHANNELS,), required=False)
     M = pw.n_points
     if s.gust_hold is not None:

@@ -23,7 +23,14 @@ from .aeroelastic import AeroelasticSystem
 from .integrator import DEFAULT_STEP, PiecewiseIntegrator
 from .parameters import check_range
 
-__all__ = ["SimulationResult", "simulate", "simulate_chunks", "simulate_solve_ivp", "output_grid", "T_END_MAX"]
+__all__ = [
+    "SimulationResult",
+    "simulate",
+    "simulate_chunks",
+    "simulate_solve_ivp",
+    "output_grid",
+    "T_END_MAX",
+]
 
 #: the longest run a driver accepts (tau): 1e9 steps of the default output interval are already
 #: far beyond any study; beyond it t/dt_out loses the digits of the output grid
@@ -172,9 +179,11 @@ def _input_sampler(system, const, inputs, convected):
     if convected and not system.gust_convected:
         raise ValueError("convected=True needs a system built with gust_convected=True")
     if inputs is not None:
+
         def sample(t):
             u = tuple(inputs(t))
             return u if len(u) == 4 else (*u, 0.0)
+
         return sample, False
     if callable(gust):
         return (lambda t: (force, moment, float(gust(t)), flap_cmd)), False

@@ -111,10 +111,24 @@ def _common(p) -> None:
         help="'local': a Dask LocalCluster of --workers processes on loopback; tcp://host:port: an "
         "existing Dask cluster, whose workers need airfoil-rom installed (default: the process pool)",
     )
-    g.add_argument("--yes", action="store_true", help=f"allow a grid of more than {MAX_POINTS} points (default: refused)")
-    g.add_argument("--no-plot", dest="plot", action="store_false", help="do not draw the plot (default: a PNG beside --out)")
-    g.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar (default: a tqdm bar on stderr)")
-    g.add_argument("--json", action="store_true", help="print one JSON object instead of text (default: text)")
+    g.add_argument(
+        "--yes", action="store_true", help=f"allow a grid of more than {MAX_POINTS} points (default: refused)"
+    )
+    g.add_argument(
+        "--no-plot",
+        dest="plot",
+        action="store_false",
+        help="do not draw the plot (default: a PNG beside --out)",
+    )
+    g.add_argument(
+        "--no-progress",
+        dest="progress",
+        action="store_false",
+        help="no progress bar (default: a tqdm bar on stderr)",
+    )
+    g.add_argument(
+        "--json", action="store_true", help="print one JSON object instead of text (default: text)"
+    )
 
 
 def _model(p, *, motion: bool) -> None:
