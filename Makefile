@@ -45,13 +45,14 @@ check-win64: $(STAMP)
 
 # the default run (under 5 minutes on 2 cores); the endurance runs (marked slow) are test-slow.
 # Tests run on one worker process per core (pytest-xdist), at most 4: each worker builds the FMUs
-# it uses once, so more workers would spend more on builds than they save.
+# it uses once, so more workers would spend more on builds than they save; a file's tests stay on
+# one worker (--dist loadfile), so that its module fixtures are computed once.
 TEST_WORKERS ?= $(shell $(PYTHON) -c "import os; print(min(4, os.cpu_count() or 1))")
 test: $(STAMP)
-	$(BIN)/python -m pytest -n $(TEST_WORKERS)
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -n $(TEST_WORKERS) -m slow
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile -m slow
 
 lint: $(STAMP)
 	$(BIN)/ruff check fmu_src tests benchmarks scenarios tools build_fmu.py build_native.py build_facts.py setup.py
