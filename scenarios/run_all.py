@@ -7,7 +7,8 @@
 Each study is a scenario module with ``run`` (its data), ``plot`` (its figures) and
 ``report_lines`` (its section of the report, every paper-against-project row ending in a
 verdict: *reproduced*, *partly* or *not reproduced*, with the reason and the criterion); this
-module only runs them in order and puts the report together. The FMU's own log messages (a
+module only runs them (side by side on a process pool of ``--workers``) and puts the report
+together in their order. The FMU's own log messages (a
 divergent point of a sweep stops the FMU with fmi2Error, and the FMU says why) go to
 ``fmu.log`` beside the report, and one line per study summarises them.
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from airfoil_rom.fmu_runner import FMU_LOG_ENV, read_fmu_log
@@ -92,29 +94,65 @@ def _run_study(module, options, extra, out: Path, mode: str, workers: int, sched
     return result
 
 
+def _study_in_process(name: str, out: str, mode: str, log_path: str) -> tuple[dict, float]:
+    """One study in a pool's worker process: its FMU messages to its own log, its sweeps on this
+    process alone (each point is deterministic, so the rows are those of any pool)."""
+    os.environ[FMU_LOG_ENV] = log_path
+    _, module, options, extra = next(s for s in STUDIES if s[0] == name)
+    t = time.time()
+    result = _run_study(module, options, extra, Path(out), mode, 1, None)
+    return result, time.time() - t
+
+
 def run(out="out", mode: str = "quick", workers: int = 2, scheduler=None) -> Path:
-    """Every study in ``out/<study>``, then ``out/results.json`` and ``out/report.md``."""
+    """Every study in ``out/<study>``, then ``out/results.json`` and ``out/report.md``.
+
+    With ``workers`` > 1 (and no Dask scheduler) the studies run side by side on a process pool, each
+    in one process; otherwise one after the other, each study's sweeps on ``workers`` processes or the
+    scheduler. The results are the same either way."""
     out = out_dir(out)
     fmu = ensure_fmu()
     log_path = (out / "fmu.log").resolve()
     log_path.write_text("")
-    saved_env = os.environ.get(FMU_LOG_ENV)
-    os.environ[FMU_LOG_ENV] = str(log_path)  # the sweeps' worker processes inherit it
     counts: dict[str, int] = {}
+    seconds: dict[str, float] = {}
     R = {}
     t0 = time.time()
-    try:
-        for name, module, options, extra in STUDIES:
-            before = len(read_fmu_log(log_path))
-            R[name] = _run_study(module, options, extra, out / name, mode, workers, scheduler)
-            counts[name] = len(read_fmu_log(log_path)) - before
-    finally:
-        if saved_env is None:
-            os.environ.pop(FMU_LOG_ENV, None)
-        else:
-            os.environ[FMU_LOG_ENV] = saved_env
+    if workers > 1 and scheduler is None:
+        logs = {name: out_dir(out / name) / "fmu.log" for name, *_ in STUDIES}
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {
+                name: pool.submit(_study_in_process, name, str(out / name), mode, str(logs[name].resolve()))
+                for name, *_ in STUDIES
+            }
+            for name, future in futures.items():
+                R[name], seconds[name] = future.result()
+                print(f"{name}: {seconds[name]:.1f} s", flush=True)
+        with log_path.open("a") as log:  # one log, in the studies' order
+            for name, *_ in STUDIES:
+                text = logs[name].read_text() if logs[name].exists() else ""
+                log.write(text)
+                logs[name].unlink(missing_ok=True)
+                counts[name] = len(text.splitlines())
+    else:
+        saved_env = os.environ.get(FMU_LOG_ENV)
+        os.environ[FMU_LOG_ENV] = str(log_path)  # the sweeps' worker processes inherit it
+        try:
+            for name, module, options, extra in STUDIES:
+                before = len(read_fmu_log(log_path))
+                t_study = time.time()
+                R[name] = _run_study(module, options, extra, out / name, mode, workers, scheduler)
+                seconds[name] = time.time() - t_study
+                print(f"{name}: {seconds[name]:.1f} s", flush=True)
+                counts[name] = len(read_fmu_log(log_path)) - before
+        finally:
+            if saved_env is None:
+                os.environ.pop(FMU_LOG_ENV, None)
+            else:
+                os.environ[FMU_LOG_ENV] = saved_env
     elapsed = time.time() - t0
     write_json(out / "results.json", R)
+    write_json(out / "timings.json", {"wall_s": elapsed, "studies_s": seconds, "workers": workers})
     log_lines = fmu_log_summary(counts, R, log_name=str(out / "fmu.log"))
     path = write_report(out, R, mode, elapsed, fmu.name, log_lines)
     for line in log_lines:

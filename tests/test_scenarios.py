@@ -388,3 +388,26 @@ def test_every_study_computes_plots_and_reports_apart_and_run_all_only_orchestra
             assert callable(getattr(module, fn, None)), (name, fn)
         assert "plot" not in inspect.signature(module.run).parameters, name
     assert "verdict(" not in inspect.getsource(run_all)
+
+
+@pytest.mark.slow  # every study twice in tiny mode, about a minute on 2 cores
+def test_run_all_side_by_side_equals_one_after_the_other(tmp_path):
+    """The studies on a pool of two processes give the results of the sequential run (consistency:
+    two schedules of the same code), every value but the measured timings; the FMU log the same lines."""
+    import json
+
+    from scenarios import run_all
+
+    paths = {w: run_all.run(tmp_path / f"w{w}", mode="tiny", workers=w) for w in (1, 2)}
+    res = {w: json.loads((p.parent / "results.json").read_text()) for w, p in paths.items()}
+
+    measured = ("time", "elapsed", "cost_per")  # wall-clock figures, not results
+
+    def strip(x):
+        if isinstance(x, dict):
+            return {k: strip(v) for k, v in x.items() if not any(t in k for t in measured)}
+        return [strip(v) for v in x] if isinstance(x, list) else x
+
+    assert strip(res[1]) == strip(res[2])
+    logs = {w: sorted((p.parent / "fmu.log").read_text().splitlines()) for w, p in paths.items()}
+    assert logs[1] == logs[2]
