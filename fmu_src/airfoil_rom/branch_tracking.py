@@ -18,7 +18,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-__all__ = ["ACCEPT", "MIN_STEP", "modal_assurance", "assign_nearest", "extrapolate", "track_eigenvalues"]
+__all__ = [
+    "ACCEPT",
+    "MIN_STEP",
+    "modal_assurance",
+    "assign_nearest",
+    "extrapolate",
+    "march",
+    "track_eigenvalues",
+]
 
 # A step of the tracker is accepted when each branch's new value is nearer its
 # prediction than ACCEPT times the distance to any other root.
@@ -52,6 +60,37 @@ def extrapolate(xs: list, ys: list, x: float):
     if len(xs) < 2:
         return ys[-1]
     return ys[-1] + (ys[-1] - ys[-2]) * ((x - xs[-1]) / (xs[-1] - xs[-2]))
+
+
+def march(grid, xs: list, values: list, at: list, step, h_min: float, h_lost: float, lost: list, lost_at):
+    """The adaptive steps of the nonlinear trackers (p-k, damped V-g) through ``grid[1:]`` from
+    ``xs[-1]``, appending to ``xs``, ``values`` and ``at`` (the index in ``xs`` of each grid point).
+
+    ``step(xn, small)`` gives (the branches' values at xn, ok, the index of a branch whose iteration
+    failed or None); ``small`` says the step is at most ``h_lost``. A branch that fails on such a step
+    is given up (``lost[j] = lost_at(xs[-1])``, the last parameter it was converged at) and the step
+    is retried without it; a step that is not ok is halved down to ``h_min``; after an accepted step
+    the next is twice as long."""
+    for target in grid[1:]:
+        target = float(target)
+        h = target - xs[-1]
+        while True:
+            last = abs(h) >= abs(target - xs[-1])
+            xn = target if last else xs[-1] + h
+            small = abs(xn - xs[-1]) <= h_lost
+            value, ok, failed = step(xn, small)
+            if failed is not None and small:
+                lost[failed] = lost_at(xs[-1])  # give this branch up and retry the step without it
+                continue
+            if not ok and (failed is not None or abs(xn - xs[-1]) > h_min):
+                h = 0.5 * (xn - xs[-1])
+                continue
+            xs.append(xn)
+            values.append(value)
+            if last:
+                break
+            h = 2.0 * (xn - xs[-2])
+        at.append(len(xs) - 1)
 
 
 def track_eigenvalues(eig, x: np.ndarray):

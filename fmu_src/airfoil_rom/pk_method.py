@@ -33,7 +33,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .branch_tracking import ACCEPT, MIN_STEP, extrapolate
+from .branch_tracking import ACCEPT, MIN_STEP, extrapolate, march
 from .flutter import sign_changes
 from .flutter_equation import NoFlutterCrossing, aero_matrix_parts, c_label, structural_matrices
 from .parameters import SectionParams, check_range
@@ -286,25 +286,7 @@ def _pk_track(sec: SectionParams, Cf, U: np.ndarray):
             ok &= bool(abs(out[0] - out[1]) > 1e-9 * (abs(out[0]) + abs(out[1])))
         return out, ok, None
 
-    for target in grid[1:]:
-        h = float(target) - us[-1]
-        while True:
-            last = h >= float(target) - us[-1]
-            un = float(target) if last else us[-1] + h
-            small = un - us[-1] <= h_lost
-            p, ok, failed = step(un, allow_jump=small)
-            if failed is not None and small:
-                lost[failed] = us[-1]  # give this branch up and retry the step without it
-                continue
-            if not ok and (failed is not None or un - us[-1] > h_min):
-                h = 0.5 * (un - us[-1])
-                continue
-            us.append(un)
-            P.append(p)
-            if last:
-                break
-            h = 2.0 * (un - us[-2])
-        at.append(len(us) - 1)
+    march(grid, us, P, at, step, h_min, h_lost, lost, lambda u: u)
     return np.array(us), np.array(P), np.array(at), lost
 
 

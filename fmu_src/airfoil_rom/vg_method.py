@@ -47,7 +47,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .branch_tracking import ACCEPT, MIN_STEP, extrapolate, track_eigenvalues
+from .branch_tracking import ACCEPT, MIN_STEP, extrapolate, march, track_eigenvalues
 from .flutter import sign_changes
 from .flutter_equation import NoFlutterCrossing, aero_matrix_parts, c_label, structural_matrices
 from .parameters import SectionParams, check_range
@@ -168,7 +168,7 @@ def _vg_track_damped(sec: SectionParams, M, Cd, K, Cf, x: np.ndarray):
     h_min, h_lost = MIN_STEP * span, 1e-6 * span
     lost: list = [None, None]
 
-    def step(xn):
+    def step(xn, small=False):
         """(lambda at xn, ok, index of a branch that failed or landed on the other's root, or None)."""
         pred = extrapolate(xs, L, xn)
         A = _vg_matrix(sec, M, math.exp(xn), Cf)
@@ -186,26 +186,7 @@ def _vg_track_damped(sec: SectionParams, M, Cd, K, Cf, x: np.ndarray):
         worse = int(np.argmax(np.abs(out - pred)))
         return out, ok, (worse if same else None)
 
-    for target in x[1:]:
-        target = float(target)
-        h = target - xs[-1]
-        while True:
-            last = abs(h) >= abs(target - xs[-1])
-            xn = target if last else xs[-1] + h
-            small = abs(xn - xs[-1]) <= h_lost
-            lam, ok, failed = step(xn)
-            if failed is not None and small:
-                lost[failed] = math.exp(xs[-1])  # give this branch up and retry the step without it
-                continue
-            if not ok and (failed is not None or abs(xn - xs[-1]) > h_min):
-                h = 0.5 * (xn - xs[-1])
-                continue
-            xs.append(xn)
-            L.append(lam)
-            if last:
-                break
-            h = 2.0 * (xn - xs[-2])
-        at.append(len(xs) - 1)
+    march(x, xs, L, at, step, h_min, h_lost, lost, math.exp)  # lost: the last k, from log k
     return np.array(xs), np.array(L), np.array(at), lost
 
 
