@@ -93,6 +93,14 @@ def switch_branch(
     lo, hi = PARAMETERS[fam.param][1]
     last = None
 
+    def nearby(ds):
+        """(p, its flow) at p* +- delta of the parameter's scale for each delta, inside its range."""
+        for delta in ds:
+            for side in (1.0, -1.0):
+                p = pt.p + side * delta * PARAMETERS[fam.param][0]
+                if lo <= p <= hi:
+                    yield p, fam.flow(p)
+
     def new_branch(y, T, p):
         """Continue the new orbit (y, T) found at parameter p, in a family set at p."""
         fam2 = dataclasses.replace(fam, **{fam.param: float(p)})
@@ -101,73 +109,63 @@ def switch_branch(
 
     # 1. supercritical case: where the old orbit is unstable the new one is stable, and a time
     # simulation from the old orbit displaced along v settles on it (robust: no guess of its size)
-    for delta in (0.1, 0.2, 0.05, 0.02):
-        for side in (1.0, -1.0):
-            p = pt.p + side * delta * PARAMETERS[fam.param][0]
-            if not lo <= p <= hi:
-                continue
-            flow = fam.flow(p)
-            try:
-                ys, Ts, Ms, _, _ = newton_orbit(flow, pt.y0, pt.T)
-                if not _same_orbit(ys, Ts, pt, scale):
-                    continue  # Newton went to another orbit (e.g. of half the period)
-                if max(abs(floquet(Ms, flow.rhs(ys))[1])) <= 1.0:
-                    continue  # the old orbit is stable here: the new one (if any) is not
-                yg, Tg, _ = settle_guess(
-                    flow.system,
-                    ys + 0.02 * scale * v,
-                    t_settle=60 * k * Ts,
-                    t_record=12 * k * Ts,
-                    max_period_count=4 * k,
-                )
-                y, T, _, _, _ = newton_orbit(flow, yg, Tg)
-            except (ShootingError, np.linalg.LinAlgError, ValueError) as exc:
-                last = exc
-                continue
-            if abs(T - k * Ts) > 0.05 * k * Ts:
-                continue
-            if k == 2 and np.max(np.abs(flow.propagate(y, T / 2, jac=False)[0] - y)) < 1e-4 * scale:
-                continue  # the old orbit again
-            if k == 1 and np.max(np.abs(y - ys)) < 1e-4 * scale:
-                continue
-            return new_branch(y, T, p)
-    # 2. otherwise: Newton with the old orbit deflated, close to the bifurcation
-    for delta in deltas:
-        for side in (1.0, -1.0):
-            p = pt.p + side * delta * PARAMETERS[fam.param][0]
-            if not lo <= p <= hi:
-                continue
-            flow = fam.flow(p)
-            # the old orbit at p (a polished copy, to deflate)
-            try:
-                ys, Ts, _, _, _ = newton_orbit(flow, pt.y0, pt.T)
-            except ShootingError as exc:
-                last = exc
-                continue
+    for p, flow in nearby((0.1, 0.2, 0.05, 0.02)):
+        try:
+            ys, Ts, Ms, _, _ = newton_orbit(flow, pt.y0, pt.T)
             if not _same_orbit(ys, Ts, pt, scale):
-                continue
-            # the old orbit taken k times, and (for the doubling) once: both deflated
-            known = [np.concatenate([ys, [k * Ts]])] + ([np.concatenate([ys, [Ts]])] if k == 2 else [])
-            for e in eps:
-                for sg in (1.0, -1.0):
-                    y0 = ys + sg * e * scale * v
-                    y0[iad] = 0.0
-                    try:
-                        y, T, M = _deflated_newton(flow, y0, k * Ts, known)
-                    except (ShootingError, np.linalg.LinAlgError) as exc:
-                        last = exc
-                        continue
-                    # a genuine new orbit: period near k T*, not the old one (nor at another phase)
-                    # born at the bifurcation: near the old orbit and its period k T* (within 2 %;
-                    # deflation may also find unrelated orbits far away)
-                    if abs(T - k * Ts) > 0.02 * k * Ts or np.max(np.abs(y - ys)) > 0.3 * scale:
-                        continue
-                    yT2 = flow.propagate(y, T / k, jac=False)[0] if k == 2 else None
-                    if k == 2 and np.max(np.abs(yT2 - y)) < 1e-4 * scale:
-                        continue  # the period-1 orbit again
-                    if k == 1 and np.max(np.abs(y - ys)) < 1e-4 * scale:
-                        continue
-                    return new_branch(y, T, p)
+                continue  # Newton went to another orbit (e.g. of half the period)
+            if max(abs(floquet(Ms, flow.rhs(ys))[1])) <= 1.0:
+                continue  # the old orbit is stable here: the new one (if any) is not
+            yg, Tg, _ = settle_guess(
+                flow.system,
+                ys + 0.02 * scale * v,
+                t_settle=60 * k * Ts,
+                t_record=12 * k * Ts,
+                max_period_count=4 * k,
+            )
+            y, T, _, _, _ = newton_orbit(flow, yg, Tg)
+        except (ShootingError, np.linalg.LinAlgError, ValueError) as exc:
+            last = exc
+            continue
+        if abs(T - k * Ts) > 0.05 * k * Ts:
+            continue
+        if k == 2 and np.max(np.abs(flow.propagate(y, T / 2, jac=False)[0] - y)) < 1e-4 * scale:
+            continue  # the old orbit again
+        if k == 1 and np.max(np.abs(y - ys)) < 1e-4 * scale:
+            continue
+        return new_branch(y, T, p)
+    # 2. otherwise: Newton with the old orbit deflated, close to the bifurcation
+    for p, flow in nearby(deltas):
+        # the old orbit at p (a polished copy, to deflate)
+        try:
+            ys, Ts, _, _, _ = newton_orbit(flow, pt.y0, pt.T)
+        except ShootingError as exc:
+            last = exc
+            continue
+        if not _same_orbit(ys, Ts, pt, scale):
+            continue
+        # the old orbit taken k times, and (for the doubling) once: both deflated
+        known = [np.concatenate([ys, [k * Ts]])] + ([np.concatenate([ys, [Ts]])] if k == 2 else [])
+        for e in eps:
+            for sg in (1.0, -1.0):
+                y0 = ys + sg * e * scale * v
+                y0[iad] = 0.0
+                try:
+                    y, T, M = _deflated_newton(flow, y0, k * Ts, known)
+                except (ShootingError, np.linalg.LinAlgError) as exc:
+                    last = exc
+                    continue
+                # a genuine new orbit: period near k T*, not the old one (nor at another phase)
+                # born at the bifurcation: near the old orbit and its period k T* (within 2 %;
+                # deflation may also find unrelated orbits far away)
+                if abs(T - k * Ts) > 0.02 * k * Ts or np.max(np.abs(y - ys)) > 0.3 * scale:
+                    continue
+                yT2 = flow.propagate(y, T / k, jac=False)[0] if k == 2 else None
+                if k == 2 and np.max(np.abs(yT2 - y)) < 1e-4 * scale:
+                    continue  # the period-1 orbit again
+                if k == 1 and np.max(np.abs(y - ys)) < 1e-4 * scale:
+                    continue
+                return new_branch(y, T, p)
     raise ShootingError(f"branch switching at {fam.param} = {pt.p:.6g} failed: {last}")
 
 
