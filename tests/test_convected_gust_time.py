@@ -147,6 +147,7 @@ def test_step_reaches_each_point_after_its_delay_as_a_ramp_one_element_long(froz
 
 
 # --------------------------------------------------------------------------- Kussner
+@pytest.mark.slow  # 10 s; through the FMU the same is tests/test_gust_fmu.py's
 def test_sharp_edged_gust_after_the_transit_equals_the_rom_and_follows_kussner(frozen):
     """Once the front has passed the chord (tau' >= 2.3, outside the trailing-edge window of the
     frequency-domain test) the held lift is the ROM's step response: the frequency-domain one

@@ -92,7 +92,7 @@ def _client(scheduler: str, workers: int):
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
+            dashboard_address=":0",  # a free port: never a clash with a running cluster's 8787
             silence_logs=logging.ERROR,
         )
         return Client(cluster), cluster
