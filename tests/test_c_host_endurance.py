@@ -16,31 +16,6 @@ pytest.importorskip("fmpy")
 pytestmark = [pytest.mark.skipif(CC is None, reason="no C compiler (cc) to build the C FMI host")]
 
 
-@pytest.fixture()
-def host(c_host):
-    return c_host
-
-
-@pytest.fixture()
-def env(c_host_env):
-    return c_host_env
-
-
-@pytest.fixture()
-def airfoil(c_airfoil):
-    return c_airfoil
-
-
-@pytest.fixture()
-def controller(c_controller):
-    return c_controller
-
-
-@pytest.fixture()
-def U_L(U_L_built):
-    return U_L_built
-
-
 # -- exit status over repeated runs ---------------------------------------------------------
 
 #: Runs per load order. The requirement is 0 abnormal exits in 200 runs in either order
@@ -55,15 +30,17 @@ RUNS = int(os.environ.get("AIRFOIL_C_HOST_RUNS", "40"))
     "order", [("airfoil", "controller"), ("controller", "airfoil")], ids=lambda o: "-first-".join(o)
 )
 def test_coupled_runs_exit_normally_every_time_in_either_load_order(
-    order, host, airfoil, controller, env, tmp_path, U_L
+    order, c_host, c_airfoil, c_controller, c_host_env, tmp_path, U_L_built
 ):
     """Both FMUs loaded in ``order``, a coupled loop of 100 steps (Gauss-Seidel and Jacobi in
     turn), both freed, exit: every run must end with exit code 0 after its last line."""
-    scripts = {s: cosim_script(airfoil, controller, s, 100, 1.1 * U_L, order) for s in ("gs", "jacobi")}
+    scripts = {
+        s: cosim_script(c_airfoil, c_controller, s, 100, 1.1 * U_L_built, order) for s in ("gs", "jacobi")
+    }
     abnormal, seconds = [], []
     for k in range(RUNS):
         r = run_host(
-            host, ["quiet 1", *scripts["gs" if k % 2 == 0 else "jacobi"]], env, tmp_path, timeout=120
+            c_host, ["quiet 1", *scripts["gs" if k % 2 == 0 else "jacobi"]], c_host_env, tmp_path, timeout=120
         )
         seconds.append(r.seconds)
         if not r.completed or len(r.crows) != 101:
@@ -88,13 +65,13 @@ GROWTH_PER_CYCLE_KB = 12.0
 
 
 @pytest.mark.slow
-def test_instantiate_free_cycles_do_not_grow_the_resident_memory(host, airfoil, env, tmp_path):
+def test_instantiate_free_cycles_do_not_grow_the_resident_memory(c_host, c_airfoil, c_host_env, tmp_path):
     """500 cycles of instantiate, initialise, one step, terminate, free of the airfoil FMU; the
     host reads its own VmRSS (/proc/self/status) after each cycle."""
-    script = [airfoil.load(0), "quiet 1", "rss", f"repeat {CYCLES}"]
-    script += airfoil.start(0, 0, "cycle", logging=0)
-    script += [f"step 0 0 {DT!r}", *airfoil.stop(0), "rss", "end"]
-    r = run_host(host, script, env, tmp_path, timeout=900)
+    script = [c_airfoil.load(0), "quiet 1", "rss", f"repeat {CYCLES}"]
+    script += c_airfoil.start(0, 0, "cycle", logging=0)
+    script += [f"step 0 0 {DT!r}", *c_airfoil.stop(0), "rss", "end"]
+    r = run_host(c_host, script, c_host_env, tmp_path, timeout=900)
     assert r.completed, r.describe()
     assert not r.status or set(r.status.values()) == {OK}, {t: s for t, s in r.status.items() if s != OK}
     rss = np.array(r.rss_kb[1:], dtype=float)  # after each cycle

@@ -37,31 +37,6 @@ pytestmark = [pytest.mark.skipif(CC is None, reason="no C compiler (cc) to build
 
 
 @pytest.fixture()
-def host(c_host):
-    return c_host
-
-
-@pytest.fixture()
-def env(c_host_env):
-    return c_host_env
-
-
-@pytest.fixture()
-def airfoil(c_airfoil):
-    return c_airfoil
-
-
-@pytest.fixture()
-def controller(c_controller):
-    return c_controller
-
-
-@pytest.fixture()
-def U_L(U_L_built):
-    return U_L_built
-
-
-@pytest.fixture()
 def compiled(c_host_compiled):
     return c_host_compiled
 
@@ -104,11 +79,13 @@ def test_host_env_helper_prints_the_three_variables_of_a_working_host_environmen
 N_SINGLE = 4000
 
 
-def test_single_run_in_the_c_host_equals_fmpy_on_the_same_fmu(host, airfoil, env, tmp_path, fmu_dir, md):
+def test_single_run_in_the_c_host_equals_fmpy_on_the_same_fmu(
+    c_host, c_airfoil, c_host_env, tmp_path, fmu_dir, md
+):
     """Defaults, alpha0 = 3 deg, step 0.05, tau 0-200: C host rows equal fmpy's FMU2Slave rows.
 
     A consistency check of the host path (same binary, same arithmetic): 1e-12 absolute."""
-    c = single_run(host, airfoil, env, tmp_path, {"alpha0": ALPHA0}, N_SINGLE)
+    c = single_run(c_host, c_airfoil, c_host_env, tmp_path, {"alpha0": ALPHA0}, N_SINGLE)
     inst = Instance(fmu_dir, md, name="fmpy-single", start_values={"alpha0": ALPHA0})
     py = inst.run(DT, N_SINGLE)
     inst.close()
@@ -124,13 +101,23 @@ N_COSIM = 2000
 
 @pytest.mark.parametrize("scheme", ["gs", "jacobi"], ids=["gauss-seidel", "jacobi"])
 def test_coupled_airfoil_and_controller_in_the_c_host_equal_the_same_loop_through_fmpy(
-    scheme, host, airfoil, controller, env, tmp_path, fmu_dir, md, controller_dir, controller_md, U_L
+    scheme,
+    c_host,
+    c_airfoil,
+    c_controller,
+    c_host_env,
+    tmp_path,
+    fmu_dir,
+    md,
+    controller_dir,
+    controller_md,
+    U_L_built,
 ):
     """Airfoil (U = 1.1 U_L, above open-loop flutter) with the PD PitchController: the C master
     loop (Gauss-Seidel or Jacobi, as in scenarios/coupling.py) against the same loop through
     fmpy, 1e-12 absolute (consistency of the host path: same binaries, same arithmetic)."""
-    U = 1.1 * U_L
-    r = run_host(host, cosim_script(airfoil, controller, scheme, N_COSIM, U), env, tmp_path)
+    U = 1.1 * U_L_built
+    r = run_host(c_host, cosim_script(c_airfoil, c_controller, scheme, N_COSIM, U), c_host_env, tmp_path)
     assert r.completed and r.status["cosim"] == OK, r.describe()
     c = np.array(r.crows)
     plant = Instance(fmu_dir, md, name=f"fmpy-plant-{scheme}", start_values={"U": U, "alpha0": ALPHA0})
@@ -159,15 +146,15 @@ def solo_runs(c_host, c_airfoil, c_host_env, tmp_path_factory, U_L_built) -> dic
 
 
 def test_two_interleaved_instances_with_different_U_each_equal_its_single_run(
-    host, airfoil, env, tmp_path, solo_runs, U_L
+    c_host, c_airfoil, c_host_env, tmp_path, solo_runs, U_L_built
 ):
-    script = [airfoil.load(0)]
+    script = [c_airfoil.load(0)]
     for slot, f in enumerate((0.3, 0.6)):
-        script += airfoil.start(slot, 0, f"inter{slot}", {"U": f * U_L, "alpha0": ALPHA0})
+        script += c_airfoil.start(slot, 0, f"inter{slot}", {"U": f * U_L_built, "alpha0": ALPHA0})
     script += ["quiet 1", f"repeat {N_MULTI}"]
-    script += [f"@inter{slot} run {slot} {DT!r} 1 {outputs_of(airfoil)}" for slot in (0, 1)]
-    script += ["end", "quiet 0", *airfoil.stop(0), *airfoil.stop(1)]
-    r = run_host(host, script, env, tmp_path)
+    script += [f"@inter{slot} run {slot} {DT!r} 1 {outputs_of(c_airfoil)}" for slot in (0, 1)]
+    script += ["end", "quiet 0", *c_airfoil.stop(0), *c_airfoil.stop(1)]
+    r = run_host(c_host, script, c_host_env, tmp_path)
     assert r.completed, r.describe()
     assert not [t for t, s in r.status.items() if s != OK], r.status
     assert np.array_equal(r.table("inter0"), solo_runs[0.3])
@@ -175,18 +162,21 @@ def test_two_interleaved_instances_with_different_U_each_equal_its_single_run(
 
 
 def test_two_pthreads_each_driving_its_own_instance_equal_the_single_runs(
-    host, airfoil, env, tmp_path, solo_runs, U_L
+    c_host, c_airfoil, c_host_env, tmp_path, solo_runs, U_L_built
 ):
-    script = [airfoil.load(0)]
+    script = [c_airfoil.load(0)]
     for slot, f in enumerate((0.3, 0.6)):
-        script += ["thread", *airfoil.start(slot, 0, f"thread{slot}", {"U": f * U_L, "alpha0": ALPHA0})]
         script += [
-            f"@run.{slot} run {slot} {DT!r} {N_MULTI} {outputs_of(airfoil)}",
-            *airfoil.stop(slot),
+            "thread",
+            *c_airfoil.start(slot, 0, f"thread{slot}", {"U": f * U_L_built, "alpha0": ALPHA0}),
+        ]
+        script += [
+            f"@run.{slot} run {slot} {DT!r} {N_MULTI} {outputs_of(c_airfoil)}",
+            *c_airfoil.stop(slot),
             "end",
         ]
     script.append("join")
-    r = run_host(host, script, env, tmp_path)
+    r = run_host(c_host, script, c_host_env, tmp_path)
     assert r.completed, r.describe()
     assert r.status["run.0"] == r.status["run.1"] == OK, r.status
     assert np.array_equal(r.table("run.0"), solo_runs[0.3])
@@ -196,14 +186,16 @@ def test_two_pthreads_each_driving_its_own_instance_equal_the_single_runs(
 # -- FMU state and reset -----------------------------------------------------------------
 
 
-def test_fmu_state_get_set_serialize_deserialize_continue_bit_identically(host, airfoil, env, tmp_path):
+def test_fmu_state_get_set_serialize_deserialize_continue_bit_identically(
+    c_host, c_airfoil, c_host_env, tmp_path
+):
     """After 400 steps the state is saved (and serialized); the next 400 steps are the same
     bit for bit when continued directly, after fmi2SetFMUstate, after a serialize/deserialize
     round trip in the same instance, and in a second instance from the bytes."""
-    outs = outputs_of(airfoil)
+    outs = outputs_of(c_airfoil)
     n = 400
     t1 = repr(n * DT)
-    script = [airfoil.load(0), *airfoil.start(0, 0, "state", {"alpha0": ALPHA0})]
+    script = [c_airfoil.load(0), *c_airfoil.start(0, 0, "state", {"alpha0": ALPHA0})]
     script += [f"@first run 0 {DT!r} {n} {outs}", "@get getstate 0 0", "@ser serialize 0 0 0"]
     script += [f"@direct run 0 {DT!r} {n} {outs}"]
     script += ["@set setstate 0 0", f"time 0 {t1}", f"@restored run 0 {DT!r} {n} {outs}"]
@@ -213,7 +205,7 @@ def test_fmu_state_get_set_serialize_deserialize_continue_bit_identically(host, 
         f"time 0 {t1}",
         f"@deserialized run 0 {DT!r} {n} {outs}",
     ]
-    script += [*airfoil.start(1, 0, "state-other")]
+    script += [*c_airfoil.start(1, 0, "state-other")]
     script += [
         "@deser2 deserialize 1 0 2",
         "@set2 setstate 1 2",
@@ -221,8 +213,8 @@ def test_fmu_state_get_set_serialize_deserialize_continue_bit_identically(host, 
         f"@other run 1 {DT!r} {n} {outs}",
     ]
     script += ["@free0 freestate 0 0", "@free1 freestate 0 1", "@free2 freestate 1 2"]
-    script += [*airfoil.stop(0), *airfoil.stop(1)]
-    r = run_host(host, script, env, tmp_path)
+    script += [*c_airfoil.stop(0), *c_airfoil.stop(1)]
+    r = run_host(c_host, script, c_host_env, tmp_path)
     assert r.completed, r.describe()
     bad = {t: s for t, s in r.status.items() if s != OK}
     assert not bad, (bad, r.describe())
@@ -235,20 +227,20 @@ def test_fmu_state_get_set_serialize_deserialize_continue_bit_identically(host, 
     assert np.array_equal(other, direct)
 
 
-def test_reset_then_rerun_gives_identical_results(host, airfoil, env, tmp_path):
-    outs = outputs_of(airfoil)
+def test_reset_then_rerun_gives_identical_results(c_host, c_airfoil, c_host_env, tmp_path):
+    outs = outputs_of(c_airfoil)
     n = 600
-    script = [airfoil.load(0), *airfoil.start(0, 0, "reset", {"alpha0": ALPHA0})]
+    script = [c_airfoil.load(0), *c_airfoil.start(0, 0, "reset", {"alpha0": ALPHA0})]
     script += [f"@first run 0 {DT!r} {n} {outs}", "@reset reset 0"]
     script += [
         "@setup2 setup 0 0",
         "@enter2 enter 0",
-        airfoil.set(0, "alpha0", ALPHA0),
+        c_airfoil.set(0, "alpha0", ALPHA0),
         "@exit2 exit 0",
         f"@again run 0 {DT!r} {n} {outs}",
-        *airfoil.stop(0),
+        *c_airfoil.stop(0),
     ]
-    r = run_host(host, script, env, tmp_path)
+    r = run_host(c_host, script, c_host_env, tmp_path)
     assert r.completed, r.describe()
     bad = {t: s for t, s in r.status.items() if s != OK}
     assert not bad, (bad, r.describe())
