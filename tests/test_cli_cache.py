@@ -3,20 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import pytest
+from cli_support import run_cli
 
 
 def cli(*args, cache):
-    env = dict(os.environ, AIRFOIL_ROM_CACHE=str(cache))
-    p = subprocess.run(
-        [sys.executable, "-m", "airfoil_rom.cli", *args], capture_output=True, text=True, timeout=300, env=env
-    )
-    assert "Traceback" not in p.stderr, p.stderr
-    return p
+    return run_cli(*args, env={"AIRFOIL_ROM_CACHE": str(cache)})
 
 
 @pytest.mark.slow  # seconds to a minute on 2 cores: make test-slow, .ci/run

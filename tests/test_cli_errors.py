@@ -10,14 +10,13 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import subprocess
-import sys
 import tracemalloc
 from importlib.metadata import version
 
 import numpy as np
 import pytest
+from cli_support import run_cli
 
 import airfoil_rom
 from airfoil_rom import cli, vg_method
@@ -27,18 +26,7 @@ from airfoil_rom.cosim.spec import parameter_defaults, validate_parameters
 
 def run(*argv, env=None, timeout=300):
     """Run the CLI; assert that it printed no traceback; return the completed process."""
-    e = dict(os.environ)
-    if env:
-        e.update(env)
-    p = subprocess.run(
-        [sys.executable, "-m", "airfoil_rom.cli", *argv],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=e,
-    )
-    assert "Traceback" not in p.stderr, p.stderr
-    return p
+    return run_cli(*argv, env=env, timeout=timeout)
 
 
 def run_here(capsys, *argv):

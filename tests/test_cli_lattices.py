@@ -10,27 +10,16 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from cli_support import run_cli
 
 import airfoil_rom as ar
 
 
 def cli(*args, env=None, timeout=600):
-    e = dict(os.environ, **(env or {}))
-    p = subprocess.run(
-        [sys.executable, "-m", "airfoil_rom.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=e,
-    )
-    assert "Traceback" not in p.stderr, p.stderr
-    return p
+    return run_cli(*args, env=env, timeout=timeout)
 
 
 def smallest_valid_R(lat: ar.LatticeParams, at_least: int = 20) -> int:

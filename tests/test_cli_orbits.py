@@ -10,21 +10,17 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from cli_support import run_cli
 from scipy.optimize import brentq
 
 import airfoil_rom as ar
 
 
 def cli(*args, timeout=600):
-    p = subprocess.run(
-        [sys.executable, "-m", "airfoil_rom.cli", *args], capture_output=True, text=True, timeout=timeout
-    )
-    assert "Traceback" not in p.stderr, p.stderr
+    p = run_cli(*args, timeout=timeout)
     # no numpy RuntimeWarning (overflow, invalid) and no internal names reach the user
     assert "RuntimeWarning" not in p.stderr and "p_end" not in p.stdout + p.stderr, p.stderr
     return p

@@ -11,10 +11,9 @@ import csv
 import io
 import json
 import os
-import subprocess
-import sys
 
 import pytest
+from cli_support import run_cli
 
 #: one command per output option, with its other options (a small non-cached lattice)
 COMMANDS = {
@@ -27,19 +26,8 @@ COMMANDS = {
 
 
 def cli(*args, cache=None, cwd=None, timeout=300):
-    env = dict(os.environ)
-    if cache is not None:
-        env["AIRFOIL_ROM_CACHE"] = str(cache)
-    p = subprocess.run(
-        [sys.executable, "-m", "airfoil_rom.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-        cwd=cwd,
-    )
-    assert "Traceback" not in p.stderr, p.stderr
-    return p
+    env = None if cache is None else {"AIRFOIL_ROM_CACHE": str(cache)}
+    return run_cli(*args, env=env, cwd=cwd, timeout=timeout)
 
 
 def _suffix(command: str) -> str:
