@@ -38,6 +38,7 @@ ROOT = TESTS.parent
 #: A case that has not answered after this many seconds has hung (cases take 0.02-2 s here).
 CASE_TIMEOUT = 60.0
 DT = 0.05
+ERROR = 3  # fmi2Error
 REFERENCE_STEPS = 20
 
 
@@ -217,3 +218,48 @@ def check(name: str, family: Family, run) -> None:
     assert result is not None and "exception" not in result, f"{name}: {result}"
     assert family.cases[name].expect(result), f"{name}: {result}"
     assert result["fresh_ok"], f"{name}: a fresh instance afterwards does not reproduce the reference run"
+
+
+# ---- FMU-state blobs fed to an instance (tests/test_fmi_state_blobs.py, tests/test_native_fmu_states.py)
+
+
+def feed_blob(
+    ctx, source: str, blob: bytes, start, drive, n0: int, n1: int, running=True, target=None
+) -> dict:
+    """De-serialize ``blob`` into an instance of the run ``target`` (the source's by default:
+    ``start(name)`` its start values, ``drive(inst, name)`` its first ``n0`` steps), at its n0-th step
+    if ``running``, else in initialization mode, and set it if that was accepted; then the instance
+    runs ``n1`` steps on. The result: both statuses, the log, and whether it went on as the source
+    did (``same``) and as without the attempt (``unchanged``), against ``ctx.extra[name]["after"]``."""
+    target = target or source
+    inst = ctx.fresh(name="target", start_values=start(target), initialize=running)
+    if running:
+        drive(inst, target)
+    buffer = (ctypes.c_char * max(1, len(blob))).from_buffer_copy(blob or b"\0")
+    state = ctypes.c_void_p()
+    deser = inst.raw("fmi2DeSerializeFMUstate", buffer, len(blob), ctypes.byref(state))
+    applied = inst.raw("fmi2SetFMUstate", state) if deser < ERROR else None
+    if deser < ERROR:
+        inst.fmu.freeFMUstate(state)
+    if not running and not (applied is not None and applied < ERROR):
+        inst.fmu.exitInitializationMode()
+        drive(inst, target)
+    inst.t = n0 * DT
+    try:
+        after, ran = inst.run(DT, n1), True
+    except Exception:  # (a state of a run that ended takes no step)
+        after, ran = None, False
+    log = inst.errors()
+    inst.close()
+    same = ran and bool(np.array_equal(after, ctx.extra[source]["after"]))  # as the source went on
+    unchanged = ran and bool(np.array_equal(after, ctx.extra[target]["after"]))  # as without the attempt
+    return {"deser": deser, "set": applied, "log": log, "same": same, "unchanged": unchanged, "ran": ran}
+
+
+def refused(r) -> bool:
+    """fmi2Error with a message, and the run went on exactly as without the attempt."""
+    return (r["deser"] == ERROR or r["set"] == ERROR) and r["log"] != "" and r["unchanged"]
+
+
+def accepted(r) -> bool:
+    return r["deser"] == 0 and r["set"] == 0 and r["log"] == ""

@@ -21,18 +21,16 @@ import json
 import math
 import random
 import struct
-from ctypes import byref, c_char, c_void_p
 
 import fmi_harness
 import numpy as np
 import pytest
-from fmi_harness import DT, Family
+from fmi_harness import DT, Family, accepted, feed_blob, refused
 from robustness_helpers import needs_fmu
 
 pytest.importorskip("fmpy")
 
 MAGIC = b"AIRFOIL-ROM-FMU-STATE\n"
-ERROR = 3
 N0, N1 = 10, 10  # steps before the state is taken, and after it
 #: the runs whose states are forged: start values, and inputs or tunable changes on the way
 SOURCES = {
@@ -102,43 +100,9 @@ def _setup(ctx) -> None:
 BLOBS.setup = _setup
 
 
-def _feed(ctx, source: str, blob: bytes, running: bool = True, target: str | None = None) -> dict:
-    """De-serialize ``blob`` into an instance of the run ``target`` (the source's by default), at
-    its N0-th step if ``running``, else in initialization mode, and set it if that was accepted;
-    then the instance runs on. The result: both statuses, the log, and whether it went on as the
-    source did."""
-    target = target or source
-    inst = ctx.fresh(name="target", start_values=_start(target), initialize=running)
-    if running:
-        _drive(inst, target)
-    buffer = (c_char * max(1, len(blob))).from_buffer_copy(blob or b"\0")
-    state = c_void_p()
-    deser = inst.raw("fmi2DeSerializeFMUstate", buffer, len(blob), byref(state))
-    applied = inst.raw("fmi2SetFMUstate", state) if deser < ERROR else None
-    if deser < ERROR:
-        inst.fmu.freeFMUstate(state)
-    if not running and not (applied is not None and applied < ERROR):
-        inst.fmu.exitInitializationMode()
-        _drive(inst, target)
-    inst.t = N0 * DT
-    try:
-        after, ran = inst.run(DT, N1), True
-    except Exception:  # (a state of a run that ended takes no step)
-        after, ran = None, False
-    log = inst.errors()
-    inst.close()
-    same = ran and bool(np.array_equal(after, ctx.extra[source]["after"]))  # as the source went on
-    unchanged = ran and bool(np.array_equal(after, ctx.extra[target]["after"]))  # as without the attempt
-    return {"deser": deser, "set": applied, "log": log, "same": same, "unchanged": unchanged, "ran": ran}
-
-
-def refused(r) -> bool:
-    """fmi2Error with a message, and the run went on exactly as without the attempt."""
-    return (r["deser"] == ERROR or r["set"] == ERROR) and r["log"] != "" and r["unchanged"]
-
-
-def accepted(r) -> bool:
-    return r["deser"] == 0 and r["set"] == 0 and r["log"] == ""
+def _feed(ctx, source, blob, running=True, target=None) -> dict:
+    """``blob`` fed to an instance of the run ``target`` (fmi_harness.feed_blob, with this file's runs)."""
+    return feed_blob(ctx, source, blob, _start, _drive, N0, N1, running, target)
 
 
 def _add(name: str, source: str, make, expect=refused, running: bool = True, target=None) -> None:

@@ -23,9 +23,8 @@ from ctypes import byref, c_char, c_void_p
 import native_lib
 import numpy as np
 import pytest
-from fmi_harness import DT, Family, check, run_family
+from fmi_harness import DT, ERROR, Family, accepted, check, feed_blob, refused, run_family
 
-ERROR = 3
 N0, N1 = 10, 10
 SOURCES = {
     "default": {"moment_ext": 1e-3},
@@ -169,38 +168,9 @@ def _setup(ctx):
 NATIVE_BLOBS.setup = _setup
 
 
-def _feed(ctx, source, blob, running=True, target=None):
-    target = target or source
-    inst = ctx.fresh(name="target", start_values=_start(target), initialize=running)
-    if running:
-        _drive(inst, target)
-    buffer = (c_char * max(1, len(blob))).from_buffer_copy(blob or b"\0")
-    state = c_void_p()
-    deser = inst.raw("fmi2DeSerializeFMUstate", buffer, len(blob), byref(state))
-    applied = inst.raw("fmi2SetFMUstate", state) if deser < ERROR else None
-    if deser < ERROR:
-        inst.fmu.freeFMUstate(state)
-    if not running and not (applied is not None and applied < ERROR):
-        inst.fmu.exitInitializationMode()
-        _drive(inst, target)
-    inst.t = N0 * DT
-    try:
-        after, ran = inst.run(DT, N1), True
-    except Exception:
-        after, ran = None, False
-    log = inst.errors()
-    inst.close()
-    same = ran and bool(np.array_equal(after, ctx.extra[source]["after"]))
-    unchanged = ran and bool(np.array_equal(after, ctx.extra[target]["after"]))
-    return {"deser": deser, "set": applied, "log": log, "same": same, "unchanged": unchanged, "ran": ran}
-
-
-def refused(r):
-    return (r["deser"] == ERROR or r["set"] == ERROR) and r["log"] != "" and r["unchanged"]
-
-
-def accepted(r):
-    return r["deser"] == 0 and r["set"] == 0 and r["log"] == ""
+def _feed(ctx, source, blob, running=True, target=None) -> dict:
+    """``blob`` fed to an instance of the run ``target`` (fmi_harness.feed_blob, with this file's runs)."""
+    return feed_blob(ctx, source, blob, _start, _drive, N0, N1, running, target)
 
 
 def _add(name, source, make, expect=refused, running=True, target=None):
